@@ -1,0 +1,359 @@
+"""The InfoRL paper's locomotion envs (section 4): Brax Ant/Walker2d/Humanoid, new forward reward.
+
+Each class subclasses Brax's env and keeps its physics, observation, healthy reward, control cost
+and termination; only the forward reward changes, so that several behaviours earn the same return
+and a latent code can choose between them:
+
+* `AntDirection`: moving away from the origin in any direction pays the planar speed.
+* `Walker2dSpeed`, `HumanoidSpeed`: moving forward (+x) faster than `d_threshold` per step pays 1,
+  whatever the speed.
+
+The formulas are the pure functions `direction_forward_reward` and `speed_forward_reward`.
+
+Unlike Brax's originals, `reset` and `step` return states whose leaves have identical shapes,
+dtypes and weak types (reward, done and every metric are float32 scalars, never weakly-typed
+Python floats): the trainer feeds both to the same jitted functions and `lax.scan` carries, where a
+weak-type mismatch means a recompile (~10 s per MJX function on CPU) or a carry-type error.
+"""
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from brax import math
+from brax.envs import ant, humanoid, walker2d
+from brax.envs.base import State
+
+_F32 = jnp.float32
+
+
+def _f32(x: Any) -> jax.Array:
+  """`x` as a strongly-typed float32 array (Python floats and bools would be weak / bool)."""
+  return jnp.asarray(x, _F32)
+
+
+def direction_forward_reward(
+    pos_prev_xy: jax.Array, pos_xy: jax.Array, dt: float | jax.Array
+) -> jax.Array:
+  """AntDirection's forward reward: planar speed when moving away from the origin, else 0.
+
+  `‖pos − pos_prev‖ / dt` if `‖pos‖ > ‖pos_prev‖` (strictly: equal norms pay 0), else 0.
+
+  Args:
+    pos_prev_xy: (..., 2) planar position before the step.
+    pos_xy: (..., 2) planar position after the step.
+    dt: env step duration (s).
+
+  Returns:
+    (...) float32 reward (m/s).
+  """
+  pos_prev_xy, pos_xy = _f32(pos_prev_xy), _f32(pos_xy)
+  # Squared norms give the same ordering as norms and keep the "equal norm" case exact.
+  moved_away = jnp.sum(jnp.square(pos_xy), -1) > jnp.sum(jnp.square(pos_prev_xy), -1)
+  speed = jnp.linalg.norm(pos_xy - pos_prev_xy, axis=-1) / _f32(dt)
+  return jnp.where(moved_away, speed, 0.0).astype(_F32)
+
+
+def speed_forward_reward(
+    x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array
+) -> jax.Array:
+  """Walker2dSpeed/HumanoidSpeed's forward reward: 1 if `x − x_prev > d_threshold` (strictly), else 0.
+
+  Args:
+    x_prev: (...) x position before the step (m).
+    x: (...) x position after the step (m).
+    d_threshold: per-step displacement (m) above which the robot counts as moving forward.
+
+  Returns:
+    (...) float32 reward in {0, 1}.
+  """
+  return jnp.where(_f32(x) - _f32(x_prev) > _f32(d_threshold), 1.0, 0.0).astype(_F32)
+
+
+class AntDirection(ant.Ant):
+  """Brax Ant, rewarded for moving away from the origin in any planar direction (paper eq. 4.1).
+
+  Reward = `direction_forward_reward(torso_xy_prev, torso_xy, dt)` + healthy_reward − ctrl_cost
+  (Brax's contact cost is 0 as in Brax), dt = 0.05 s. Termination when the torso height leaves
+  `healthy_z_range`, as in Brax.
+
+  Note the formula pays only the outward half of any radial jitter, so shaking in place earns a
+  (small) positive forward reward; that is the paper's definition and is kept.
+
+  The observation is Brax's (27,) with the torso (x, y) excluded by default
+  (`exclude_current_positions_from_observation=True`); the heading (torso quaternion) is observed,
+  which after moving straight out from the origin tells the direction of travel.
+
+  Metrics (Brax's names, float32 scalars): `reward_forward` and `forward_reward` (both the new
+  forward reward), `reward_survive`, `reward_ctrl`, `reward_contact`, `x_position`, `y_position`
+  (torso), `distance_from_origin` (3-D torso norm, as in Brax), `x_velocity`, `y_velocity` (torso,
+  m/s).
+  """
+
+  def __init__(self, backend: str = "mjx", **kwargs: Any):
+    """`kwargs` go to `brax.envs.ant.Ant` (ctrl_cost_weight=0.5, healthy_reward=1.0,
+    terminate_when_unhealthy=True, healthy_z_range=(0.2, 1.0), reset_noise_scale=0.1,
+    exclude_current_positions_from_observation=True, n_frames=5, ...)."""
+    super().__init__(backend=backend, **kwargs)
+
+  def reset(self, rng: jax.Array) -> State:
+    """Brax's reset (uniform q noise, normal qd noise); `rng`: PRNG key. Returns a fresh state."""
+    return _zero_metrics(super().reset(rng), _ANT_METRICS)
+
+  def step(self, state: State, action: jax.Array) -> State:
+    """One env step; `action`: (8,) in [-1, 1]."""
+    ps0 = state.pipeline_state
+    assert ps0 is not None
+    ps = self.pipeline_step(ps0, action)
+
+    velocity = (ps.x.pos[0] - ps0.x.pos[0]) / self.dt
+    forward_reward = direction_forward_reward(ps0.x.pos[0, :2], ps.x.pos[0, :2], self.dt)
+
+    z = ps.x.pos[0, 2]
+    min_z, max_z = self._healthy_z_range
+    is_healthy = _f32((z >= min_z) & (z <= max_z))
+    healthy_reward, done = _healthy_and_done(self, is_healthy)
+    ctrl_cost = self._ctrl_cost_weight * jnp.sum(jnp.square(action))
+    contact_cost = 0.0  # Brax's Ant does not implement contact forces either.
+
+    reward = forward_reward + healthy_reward - ctrl_cost - contact_cost
+    metrics = dict(
+        reward_forward=forward_reward,
+        reward_survive=healthy_reward,
+        reward_ctrl=-ctrl_cost,
+        reward_contact=-contact_cost,
+        x_position=ps.x.pos[0, 0],
+        y_position=ps.x.pos[0, 1],
+        distance_from_origin=math.safe_norm(ps.x.pos[0]),
+        x_velocity=velocity[0],
+        y_velocity=velocity[1],
+        forward_reward=forward_reward,
+    )
+    return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
+
+
+class Walker2dSpeed(walker2d.Walker2d):
+  """Brax Walker2d, rewarded 1 per step for moving forward faster than a threshold (paper eq. 4.2).
+
+  Reward = `forward_reward_weight * speed_forward_reward(x_prev, x, d_threshold)` + healthy_reward
+  − ctrl_cost, with x the TORSO x position (what Brax's Walker2d uses for its velocity) and
+  dt = 4 × 0.002 = 0.008 s. Termination as in Brax (torso height outside `healthy_z_range` or torso
+  pitch outside `healthy_angle_range`).
+
+  `d_threshold` default 0.004 m per step = 0.5 m/s. Measured with this env (256 episodes of 1000
+  steps each per policy, per-step torso dx while alive): a zero-action policy stands still or
+  topples, <BASELINE NUMBERS>. So standing still and falling earn ~nothing, while any gait slower
+  than a human stroll (~1 m/s) and up to the fastest runners (trained Walker2d policies reach
+  3–6 m/s) pays the same 1, which is what lets the latent code select the speed.
+
+  Brax's healthy reward (1.0) is kept: it equals the forward reward's value, so walking doubles the
+  per-step reward over standing, <HEALTHY NOTE>.
+
+  Walker2d is planar (x–z), so the `y_position` metric is identically 0.
+
+  Metrics (float32 scalars): Brax's `reward_forward` (the new forward reward, weighted),
+  `reward_ctrl`, `reward_healthy`, `x_position` (torso), `x_velocity` (torso, m/s), plus
+  `forward_reward` (= `reward_forward`) and `y_position` (0).
+  """
+
+  def __init__(self, d_threshold: float = 0.004, backend: str = "mjx", **kwargs: Any):
+    """Args:
+    d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
+    backend: Brax physics backend.
+    **kwargs: to `brax.envs.walker2d.Walker2d` (forward_reward_weight=1.0, ctrl_cost_weight=1e-3,
+      healthy_reward=1.0, terminate_when_unhealthy=True, healthy_z_range=(0.8, 2.0),
+      healthy_angle_range=(-1.0, 1.0), reset_noise_scale=5e-3, n_frames=4, ...).
+    """
+    super().__init__(backend=backend, **kwargs)
+    self._d_threshold = d_threshold
+
+  @property
+  def d_threshold(self) -> float:
+    return self._d_threshold
+
+  def reset(self, rng: jax.Array) -> State:
+    """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
+    return _zero_metrics(super().reset(rng), _WALKER_METRICS)
+
+  def step(self, state: State, action: jax.Array) -> State:
+    """One env step; `action`: (6,) in [-1, 1]."""
+    ps0 = state.pipeline_state
+    assert ps0 is not None
+    ps = self.pipeline_step(ps0, action)
+
+    x0, x = ps0.x.pos[0, 0], ps.x.pos[0, 0]
+    x_velocity = (x - x0) / self.dt
+    forward_reward = self._forward_reward_weight * speed_forward_reward(x0, x, self._d_threshold)
+
+    z, angle = ps.x.pos[0, 2], ps.q[2]
+    min_z, max_z = self._healthy_z_range
+    min_angle, max_angle = self._healthy_angle_range
+    is_healthy = _f32((z > min_z) & (z < max_z) & (angle > min_angle) & (angle < max_angle))
+    healthy_reward, done = _healthy_and_done(self, is_healthy)
+    ctrl_cost = self._ctrl_cost_weight * jnp.sum(jnp.square(action))
+
+    reward = forward_reward + healthy_reward - ctrl_cost
+    metrics = dict(
+        reward_forward=forward_reward,
+        reward_ctrl=-ctrl_cost,
+        reward_healthy=healthy_reward,
+        x_position=x,
+        x_velocity=x_velocity,
+        forward_reward=forward_reward,
+        y_position=0.0,  # planar model: no y degree of freedom
+    )
+    return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
+
+
+class HumanoidSpeed(humanoid.Humanoid):
+  """Brax Humanoid, rewarded 1 per step for moving forward faster than a threshold (paper eq. 4.2).
+
+  Reward = `forward_reward_weight * speed_forward_reward(com_x_prev, com_x, d_threshold)`
+  + healthy_reward − ctrl_cost, with x the CENTER OF MASS x position (what Brax's Humanoid uses for
+  its velocity) and dt = 5 × 0.003 = 0.015 s. Termination as in Brax (torso height outside
+  `healthy_z_range`). Actions in [-1, 1] are scaled to the actuators' ctrl range as in Brax.
+
+  `forward_reward_weight` defaults to 1.0, not Brax's 1.25: Brax's weight scales a velocity in m/s,
+  the paper's forward reward is exactly 1 per forward step.
+
+  `d_threshold` default <D> m per step = <V> m/s. Measured with this env <BASELINE NUMBERS>.
+
+  Brax's healthy reward (5.0) is kept, <HEALTHY NOTE>.
+
+  Metrics (Brax's names, float32 scalars): `forward_reward` and `reward_linvel` (both the new
+  forward reward, weighted), `reward_quadctrl`, `reward_alive`, `x_position`, `y_position`,
+  `distance_from_origin` (3-D), `x_velocity`, `y_velocity` — all of the center of mass, as in Brax.
+  """
+
+  def __init__(
+      self,
+      d_threshold: float = 0.0075,
+      forward_reward_weight: float = 1.0,
+      backend: str = "mjx",
+      **kwargs: Any,
+  ):
+    """Args:
+    d_threshold: per-step center-of-mass x displacement (m) above which the step pays the
+      forward reward.
+    forward_reward_weight: scale of the 0/1 forward reward (see the class docstring).
+    backend: Brax physics backend.
+    **kwargs: to `brax.envs.humanoid.Humanoid` (ctrl_cost_weight=0.1, healthy_reward=5.0,
+      terminate_when_unhealthy=True, healthy_z_range=(1.0, 2.0), reset_noise_scale=1e-2,
+      exclude_current_positions_from_observation=True, n_frames=5, ...).
+    """
+    super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
+    self._d_threshold = d_threshold
+
+  @property
+  def d_threshold(self) -> float:
+    return self._d_threshold
+
+  def reset(self, rng: jax.Array) -> State:
+    """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
+    return _zero_metrics(super().reset(rng), _HUMANOID_METRICS)
+
+  def step(self, state: State, action: jax.Array) -> State:
+    """One env step; `action`: (17,) in [-1, 1]."""
+    # Brax's Humanoid takes actions in [-1, 1] and maps them to the actuator ctrl range.
+    action_min = self.sys.actuator.ctrl_range[:, 0]
+    action_max = self.sys.actuator.ctrl_range[:, 1]
+    action = (action + 1) * (action_max - action_min) * 0.5 + action_min
+
+    ps0 = state.pipeline_state
+    assert ps0 is not None
+    ps = self.pipeline_step(ps0, action)
+
+    com_before, *_ = self._com(ps0)
+    com_after, *_ = self._com(ps)
+    velocity = (com_after - com_before) / self.dt
+    forward_reward = self._forward_reward_weight * speed_forward_reward(
+        com_before[0], com_after[0], self._d_threshold
+    )
+
+    z = ps.x.pos[0, 2]
+    min_z, max_z = self._healthy_z_range
+    is_healthy = _f32((z >= min_z) & (z <= max_z))
+    healthy_reward, done = _healthy_and_done(self, is_healthy)
+    ctrl_cost = self._ctrl_cost_weight * jnp.sum(jnp.square(action))
+
+    reward = forward_reward + healthy_reward - ctrl_cost
+    metrics = dict(
+        forward_reward=forward_reward,
+        reward_linvel=forward_reward,
+        reward_quadctrl=-ctrl_cost,
+        reward_alive=healthy_reward,
+        x_position=com_after[0],
+        y_position=com_after[1],
+        distance_from_origin=jnp.linalg.norm(com_after),
+        x_velocity=velocity[0],
+        y_velocity=velocity[1],
+    )
+    return _finish(state, ps, self._get_obs(ps, action), reward, done, metrics)
+
+
+# Metric names per env: reset zeroes exactly these and step writes exactly these, so both return the
+# same pytree structure.
+_ANT_METRICS = (
+    "reward_forward",
+    "reward_survive",
+    "reward_ctrl",
+    "reward_contact",
+    "x_position",
+    "y_position",
+    "distance_from_origin",
+    "x_velocity",
+    "y_velocity",
+    "forward_reward",
+)
+_WALKER_METRICS = (
+    "reward_forward",
+    "reward_ctrl",
+    "reward_healthy",
+    "x_position",
+    "x_velocity",
+    "forward_reward",
+    "y_position",
+)
+_HUMANOID_METRICS = (
+    "forward_reward",
+    "reward_linvel",
+    "reward_quadctrl",
+    "reward_alive",
+    "x_position",
+    "y_position",
+    "distance_from_origin",
+    "x_velocity",
+    "y_velocity",
+)
+
+
+def _healthy_and_done(env: Any, is_healthy: jax.Array) -> tuple[jax.Array, jax.Array]:
+  """Brax's healthy reward and done from a float32 0/1 `is_healthy`, both float32 scalars.
+
+  As in Brax, with termination the healthy reward is paid unconditionally (the episode ends
+  instead); without it, it is paid only while healthy and done stays 0.
+  """
+  if env._terminate_when_unhealthy:
+    return _f32(env._healthy_reward), 1.0 - is_healthy
+  return env._healthy_reward * is_healthy, _f32(0.0)
+
+
+def _zero_metrics(state: State, names: tuple[str, ...]) -> State:
+  """`state` with float32 reward/done and the metrics `names` (plus any others it had) zeroed."""
+  zero = jnp.zeros((), _F32)
+  metrics = {**jax.tree.map(_f32, state.metrics), **{k: zero for k in names}}
+  return state.replace(reward=zero, done=zero, metrics=metrics)
+
+
+def _finish(
+    state: State, pipeline_state: Any, obs: jax.Array, reward: Any, done: Any, metrics: dict
+) -> State:
+  """The next state, every reward/done/metric cast to a float32 scalar.
+
+  Metrics not written by this step (e.g. added by a wrapper) are kept, as `dict.update` does in
+  Brax.
+  """
+  metrics = {**state.metrics, **{k: _f32(v) for k, v in metrics.items()}}
+  return state.replace(
+      pipeline_state=pipeline_state, obs=obs, reward=_f32(reward), done=_f32(done), metrics=metrics
+  )

@@ -1,0 +1,61 @@
+"""Orbax checkpoints of everything needed to resume learning.
+
+Saved: network and posterior params, both optimizer states, observation statistics and the
+iteration count. Not saved: the env batch (MJX states are large: ~0.5 GB at 4096 Ant envs);
+a resumed run starts fresh episodes, drawn from the run's key stream at that iteration.
+"""
+
+from __future__ import annotations
+
+import os
+
+import jax
+import orbax.checkpoint as ocp
+
+from inforl_jax.update import TrainState
+
+
+class CheckpointError(RuntimeError):
+  """A checkpoint that is missing or cannot be read; the message says what to do."""
+
+
+def _learner_part(ts: TrainState) -> dict:
+  return {"params": ts.params, "posterior_params": ts.posterior_params,
+          "opt_state": ts.opt_state, "posterior_opt_state": ts.posterior_opt_state,
+          "obs_stats": ts.obs_stats, "iteration": ts.iteration}
+
+
+def manager(ckpt_dir: str, max_to_keep: int = 3) -> ocp.CheckpointManager:
+  return ocp.CheckpointManager(
+      os.path.abspath(ckpt_dir),
+      options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True,
+                                           enable_async_checkpointing=False))
+
+
+def save(mngr: ocp.CheckpointManager, ts: TrainState) -> int:
+  step = int(jax.device_get(ts.iteration))
+  mngr.save(step, args=ocp.args.StandardSave(_learner_part(ts)), force=True)
+  mngr.wait_until_finished()
+  return step
+
+
+def latest_step(ckpt_dir: str) -> int | None:
+  if not os.path.isdir(ckpt_dir):
+    return None
+  return manager(ckpt_dir).latest_step()
+
+
+def restore(ckpt_dir: str, template: TrainState, step: int | None = None) -> TrainState:
+  """Fills `template` (a freshly initialised state of the same config) from the checkpoint."""
+  step = latest_step(ckpt_dir) if step is None else step
+  if step is None:
+    raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "
+                          "(start a new run without --resume)")
+  abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _learner_part(template))
+  try:
+    got = manager(ckpt_dir).restore(step, args=ocp.args.StandardRestore(abstract))
+  except Exception as e:  # orbax raises many types for truncated/garbled files
+    raise CheckpointError(
+        f"checkpoint {ckpt_dir}/{step} is unreadable or does not match this config "
+        f"({type(e).__name__}); delete that step directory to fall back to an earlier one") from e
+  return template.replace(**got)

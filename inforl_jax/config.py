@@ -1,0 +1,209 @@
+"""The one training configuration, its validation, and per-env presets.
+
+Batch semantics follow Brax's PPO so that configs can be compared one to one: every iteration
+collects `batch_size * num_minibatches` segments of `unroll_length` steps, with all `num_envs`
+envs stepping in parallel for `batch_size * num_minibatches / num_envs` consecutive unrolls; then
+`num_updates_per_batch` epochs each shuffle those segments into `num_minibatches` minibatches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import envs_mjx
+
+LATENT_TYPES = ("continuous", "categorical")
+
+
+class ConfigError(ValueError):
+  """A config that cannot run; the message says what to change."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+  """InfoRL training configuration. Every field is a `train.py` flag (`--field-name`)."""
+
+  # --- task -------------------------------------------------------------------------------
+  env: str = "ant_direction"
+  """Registered env name (see `envs_mjx.names()`)."""
+  episode_length: int = 1000
+  """Steps after which an episode is truncated (Fetch envs use their own 50)."""
+  latent: str = "auto"
+  """Latent code prior: `continuous` (Uniform(0,1)^d), `categorical` (Cat(K)), or `auto` for the
+  env's registered default (continuous for locomotion, categorical with K = goals for Fetch)."""
+  latent_dim: int = 0
+  """Code dimension d (continuous) or categories K (categorical); 0 = the env's default."""
+  posterior_weight: float = 1.0
+  """lambda: weight of the posterior reward in `r_env + lambda * r_post`; 0 gives plain PPO."""
+  posterior_logprob_min: float = -10.0
+  """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
+  confident wrong posterior cannot produce unbounded negative rewards."""
+
+  # --- budget and batch -------------------------------------------------------------------
+  total_steps: int = 50_000_000
+  """Environment steps to train for (rounded up to whole iterations)."""
+  num_envs: int = 4096
+  """Parallel environments."""
+  unroll_length: int = 5
+  """Steps per segment (T)."""
+  batch_size: int = 2048
+  """Segments per minibatch."""
+  num_minibatches: int = 32
+  """Minibatches per epoch."""
+  num_updates_per_batch: int = 4
+  """Epochs over each iteration's data."""
+
+  # --- PPO --------------------------------------------------------------------------------
+  learning_rate: float = 3e-4
+  """Adam step size for policy and value."""
+  posterior_learning_rate: float = 3e-4
+  """Adam step size for the posterior Q'(s, a) (its own optimizer)."""
+  discounting: float = 0.97
+  """Discount gamma."""
+  gae_lambda: float = 0.95
+  """GAE lambda."""
+  clipping_epsilon: float = 0.3
+  """PPO ratio clip."""
+  entropy_cost: float = 1e-2
+  """Weight of the entropy bonus."""
+  value_loss_coef: float = 0.5
+  """Weight of the value loss."""
+  reward_scaling: float = 10.0
+  """Multiplies the total reward (env + lambda * posterior) before GAE."""
+  normalize_advantage: bool = True
+  """Standardize advantages per minibatch."""
+  max_grad_norm: float = 1.0
+  """Global gradient-norm clip for policy/value and for the posterior."""
+  normalize_observations: bool = True
+  """Running mean/std observation normalization (the code is not normalized)."""
+
+  # --- networks ---------------------------------------------------------------------------
+  policy_hidden: tuple[int, ...] = (256, 256)
+  """Hidden layer sizes of the policy pi(a | s, c) (paper: 2 x 256)."""
+  value_hidden: tuple[int, ...] = (256, 256)
+  """Hidden layer sizes of the value V(s, c)."""
+  posterior_hidden: tuple[int, ...] = (256, 256)
+  """Hidden layer sizes of the posterior Q'(s, a) (paper: 2 x 256)."""
+
+  # --- run --------------------------------------------------------------------------------
+  seed: int = 0
+  """PRNG seed; the same seed gives the same run on the same device."""
+  log_every: int = 10
+  """Iterations per jitted chunk; one log line (and metrics.jsonl row) per chunk."""
+  checkpoint_every: int = 50
+  """Iterations between checkpoints (a final one is always written)."""
+  eval_episodes: int = 16
+  """Deterministic evaluation episodes at the end of training (codes on an even grid); 0 = none."""
+  out: str = "runs"
+  """Parent directory of run directories (`<out>/<env>-<timestamp>`)."""
+  run_name: str = ""
+  """Run directory name inside `out`; empty = `<env>-<timestamp>`."""
+  device: str = "auto"
+  """`auto` (GPU if present), `gpu` (fail if none) or `cpu`."""
+
+  # ---------------------------------------------------------------------------------------
+  def replace(self, **kw: Any) -> Config:
+    return dataclasses.replace(self, **kw)
+
+  @property
+  def num_unrolls(self) -> int:
+    """Consecutive unrolls per iteration."""
+    return self.batch_size * self.num_minibatches // self.num_envs
+
+  @property
+  def steps_per_iteration(self) -> int:
+    return self.batch_size * self.num_minibatches * self.unroll_length
+
+  @property
+  def num_iterations(self) -> int:
+    return max(1, math.ceil(self.total_steps / self.steps_per_iteration))
+
+  def resolved(self) -> Config:
+    """Fills `auto` fields from the env registry and validates."""
+    spec = envs_mjx.spec(self.env)  # raises a ValueError listing valid names
+    cfg = self
+    if cfg.latent == "auto":
+      cfg = cfg.replace(latent=spec.latent, latent_dim=cfg.latent_dim or spec.latent_dim)
+    elif cfg.latent_dim == 0:
+      same = cfg.latent == spec.latent
+      cfg = cfg.replace(latent_dim=spec.latent_dim if same else (1 if cfg.latent == "continuous" else 2))
+    cfg.validate()
+    return cfg
+
+  def validate(self) -> None:
+    """Raises `ConfigError` with a one-line fix for any config that cannot run."""
+    if self.env not in envs_mjx.names():
+      raise ConfigError(f"unknown env {self.env!r}; valid names: {', '.join(envs_mjx.names())}")
+    if self.latent not in LATENT_TYPES:
+      raise ConfigError(f"latent must be one of {LATENT_TYPES} (or auto), got {self.latent!r}")
+    if self.latent == "continuous" and self.latent_dim < 1:
+      raise ConfigError(f"latent_dim must be >= 1 for continuous codes, got {self.latent_dim}")
+    if self.latent == "categorical" and self.latent_dim < 2:
+      raise ConfigError(f"latent_dim (categories K) must be >= 2, got {self.latent_dim}")
+    if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
+      raise ConfigError(f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}")
+    for name in ("num_envs", "unroll_length", "batch_size", "num_minibatches",
+                 "num_updates_per_batch", "episode_length", "log_every", "checkpoint_every"):
+      if getattr(self, name) < 1:
+        raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+    if self.total_steps < 1:
+      raise ConfigError(f"total_steps must be >= 1, got {self.total_steps}")
+    segments = self.batch_size * self.num_minibatches
+    if segments % self.num_envs:
+      fit = max(d for d in range(1, min(self.num_envs, segments) + 1) if segments % d == 0)
+      raise ConfigError(
+          f"batch_size * num_minibatches ({self.batch_size} * {self.num_minibatches} = {segments}) "
+          f"must be a multiple of num_envs ({self.num_envs}): use e.g. --num-envs {fit}, or change "
+          f"--batch-size/--num-minibatches")
+    for name in ("learning_rate", "posterior_learning_rate", "reward_scaling"):
+      if not getattr(self, name) > 0:
+        raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+    if not 0 < self.discounting <= 1 or not 0 <= self.gae_lambda <= 1:
+      raise ConfigError("discounting must be in (0, 1] and gae_lambda in [0, 1]")
+    if self.device not in ("auto", "gpu", "cpu"):
+      raise ConfigError(f"device must be auto, gpu or cpu, got {self.device!r}")
+    if self.eval_episodes < 0:
+      raise ConfigError(f"eval_episodes must be >= 0, got {self.eval_episodes}")
+
+
+# Per-env hyperparameters. GPU presets start from Brax's published PPO settings for the same
+# robots; CPU presets shrink the batch so that the default command finishes in ~15 minutes on a
+# 2-core machine (measured numbers are in the README).
+_GPU_PRESETS: dict[str, dict[str, Any]] = {
+    "ant_direction": dict(total_steps=50_000_000, num_envs=4096, unroll_length=5, batch_size=2048,
+                          num_minibatches=32, num_updates_per_batch=4, discounting=0.97,
+                          learning_rate=3e-4, entropy_cost=1e-2, reward_scaling=10.0,
+                          episode_length=1000),
+    "walker2d_speed": dict(total_steps=50_000_000, num_envs=2048, unroll_length=20, batch_size=512,
+                           num_minibatches=32, num_updates_per_batch=8, discounting=0.997,
+                           learning_rate=3e-4, entropy_cost=1e-3, reward_scaling=1.0,
+                           episode_length=1000),
+    "humanoid_speed": dict(total_steps=100_000_000, num_envs=2048, unroll_length=10, batch_size=1024,
+                           num_minibatches=32, num_updates_per_batch=8, discounting=0.97,
+                           learning_rate=3e-4, entropy_cost=1e-3, reward_scaling=0.1,
+                           episode_length=1000),
+}
+_FETCH_GPU = dict(total_steps=20_000_000, num_envs=2048, unroll_length=10, batch_size=1024,
+                  num_minibatches=16, num_updates_per_batch=4, discounting=0.95,
+                  learning_rate=3e-4, entropy_cost=1e-3, reward_scaling=1.0, episode_length=50)
+for _n in (2, 3, 4):
+  _GPU_PRESETS[f"fetch_reach_{_n}goal"] = dict(_FETCH_GPU)
+
+_CPU_OVERRIDES: dict[str, Any] = dict(num_envs=128, batch_size=128, num_minibatches=8,
+                                      unroll_length=10, num_updates_per_batch=4, log_every=5,
+                                      checkpoint_every=25)
+_CPU_STEPS = {"ant_direction": 2_000_000, "walker2d_speed": 2_000_000,
+              "humanoid_speed": 1_000_000}
+
+
+def preset(env: str, device: str) -> dict[str, Any]:
+  """Hyperparameters for `env` on `device` ('gpu' or 'cpu'), as Config field overrides."""
+  if env not in envs_mjx.names():
+    raise ConfigError(f"unknown env {env!r}; valid names: {', '.join(envs_mjx.names())}")
+  p = dict(_GPU_PRESETS.get(env, {}))
+  if device == "cpu":
+    p.update(_CPU_OVERRIDES)
+    p["total_steps"] = _CPU_STEPS.get(env, 1_000_000)
+  return p

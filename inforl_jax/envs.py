@@ -1,0 +1,133 @@
+"""Training wrapper around a batch of envs: episode limit, NaN guard, and auto-reset that gives
+every finished episode a fresh random initial state AND a fresh latent code.
+
+Brax's `AutoResetWrapper` restores the *first* state of each slot, so a code drawn at reset would
+stay fixed per slot forever. Here a pool of freshly sampled reset states (one per slot) is
+rebuilt at the start of every unroll and finished episodes restart from their slot's pool entry,
+with a new code drawn at the moment of the reset. (A slot whose episodes end twice within one
+unroll starts both from the same pool state, with different codes; unrolls are short.)
+
+Wrapper bookkeeping lives in `state.info` next to the env's own entries:
+  code            `[B, code_size]` the code of the episode now running in each slot
+  steps           `[B]` steps taken in the current episode
+  truncation      `[B]` 1 where the last step hit the episode limit
+  episode_return  `[B]` undiscounted env return of the current episode so far
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from brax.envs.base import State
+from flax import struct
+
+from inforl_jax.latent import LatentPrior
+
+WRAPPER_KEYS = ("code", "steps", "truncation", "episode_return")
+
+
+@struct.dataclass
+class StepOutput:
+  """What one batched step tells the learner; all `[B, ...]`."""
+
+  reward: jax.Array
+  """Env reward (0 where physics went non-finite)."""
+  termination: jax.Array
+  """1 where the episode ended by a terminal state (or a NaN reset): no bootstrap."""
+  truncation: jax.Array
+  """1 where the episode hit the step limit: bootstrap from `next_obs`."""
+  next_obs: jax.Array
+  """Observation after the step, before any reset (finite)."""
+  code: jax.Array
+  """Code of the episode this step belongs to (before a reset redraws it)."""
+  episode_return: jax.Array
+  """Return of the episode including this step; meaningful where done."""
+  episode_length: jax.Array
+  """Length of the episode including this step; meaningful where done."""
+  nan: jax.Array
+  """1 where the physics produced a non-finite state and the env was reset."""
+  metrics: dict
+  """The env's own per-step metrics (pre-reset)."""
+
+
+def strong_types(tree):
+  """Drops weak types so reset- and step-produced states are the same jit/scan type."""
+  return jax.tree.map(lambda x: jax.lax.convert_element_type(x, jnp.asarray(x).dtype), tree)
+
+
+def _where(done: jax.Array, a, b):
+  """Per-slot select over pytrees whose leaves are `[B, ...]`."""
+  def sel(x, y):
+    return jnp.where(done.reshape(done.shape + (1,) * (x.ndim - 1)), x, y)
+  return jax.tree.map(sel, a, b)
+
+
+def _all_finite(x: jax.Array) -> jax.Array:
+  return jnp.all(jnp.isfinite(x.reshape(x.shape[0], -1)), axis=-1)
+
+
+class TrainingEnv:
+  """A batch of `num_envs` copies of `env` with codes from `prior`."""
+
+  def __init__(self, env, prior: LatentPrior, episode_length: int):
+    self.env = env
+    self.prior = prior
+    self.episode_length = episode_length
+
+  @property
+  def obs_size(self) -> int:
+    return int(self.env.observation_size)
+
+  @property
+  def action_size(self) -> int:
+    return int(self.env.action_size)
+
+  def fresh_states(self, key: jax.Array, num_envs: int) -> State:
+    """`num_envs` independent fresh reset states (env entries only), batched."""
+    return strong_types(jax.vmap(self.env.reset)(jax.random.split(key, num_envs)))
+
+  def reset(self, key: jax.Array, num_envs: int) -> State:
+    key_env, key_code = jax.random.split(key)
+    s = self.fresh_states(key_env, num_envs)
+    zeros = jnp.zeros((num_envs,), jnp.float32)
+    info = dict(s.info, code=self.prior.sample(key_code, (num_envs,)), steps=zeros,
+                truncation=zeros, episode_return=zeros)
+    return s.replace(info=info)
+
+  def step(self, state: State, action: jax.Array, pool: State,
+           key: jax.Array) -> tuple[State, StepOutput]:
+    """One step of every slot; finished slots restart from `pool` with a new code."""
+    own = {k: state.info[k] for k in WRAPPER_KEYS}
+    inner = state.replace(info={k: v for k, v in state.info.items() if k not in WRAPPER_KEYS})
+    nxt = strong_types(jax.vmap(self.env.step)(inner, action))
+
+    ok = _all_finite(nxt.obs) & jnp.isfinite(nxt.reward)
+    ps = nxt.pipeline_state
+    for field in ("q", "qd"):
+      if hasattr(ps, field):
+        ok = ok & _all_finite(getattr(ps, field))
+    bad = (~ok).astype(jnp.float32)
+    reward = jnp.where(ok, nxt.reward, 0.0)
+    metrics = jax.tree.map(lambda m: jnp.where(ok, m, 0.0), nxt.metrics)
+    next_obs = jnp.where(ok[:, None], nxt.obs, 0.0)
+
+    steps = own["steps"] + 1.0
+    termination = jnp.maximum(nxt.done, bad)
+    truncation = jnp.where((steps >= self.episode_length) & (termination == 0), 1.0, 0.0)
+    done = (termination + truncation) > 0
+    episode_return = own["episode_return"] + reward
+
+    restarted = _where(done, pool, nxt.replace(obs=next_obs))
+    info = dict(
+        restarted.info,
+        code=jnp.where(done[:, None], self.prior.sample(key, (done.shape[0],)), own["code"]),
+        steps=jnp.where(done, 0.0, steps),
+        truncation=truncation,
+        episode_return=jnp.where(done, 0.0, episode_return),
+    )
+    new_state = restarted.replace(info=info, reward=reward, done=done.astype(jnp.float32),
+                                  metrics=metrics)
+    out = StepOutput(reward=reward, termination=termination, truncation=truncation,
+                     next_obs=next_obs, code=own["code"], episode_return=episode_return,
+                     episode_length=steps, nan=bad, metrics=metrics)
+    return new_state, out

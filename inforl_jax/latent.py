@@ -1,0 +1,90 @@
+"""Latent code priors p(c) and what the posterior Q'(s, a) does with them.
+
+A code is always stored as a float vector of `size` entries (`state.info['code']`): the value
+itself for continuous codes, the one-hot vector for categorical ones, so every env slot carries a
+fixed-shape code whatever the prior.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+
+
+@dataclasses.dataclass(frozen=True)
+class LatentPrior:
+  """p(c): `continuous` = Uniform(0, 1)^dim, `categorical` = Cat(dim) with uniform p."""
+
+  kind: str
+  dim: int
+  logprob_min: float = -10.0
+  """Categorical: lower clip of log Q'(c | s, a) in the reward (see Config)."""
+
+  @property
+  def size(self) -> int:
+    """Length of a stored code vector."""
+    return self.dim
+
+  @property
+  def posterior_size(self) -> int:
+    """Outputs of Q': a prediction of c (continuous) or K logits (categorical)."""
+    return self.dim
+
+  def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
+    """Draws codes of shape `[*shape, size]`."""
+    if self.kind == "continuous":
+      return jax.random.uniform(key, (*shape, self.dim))
+    idx = jax.random.randint(key, shape, 0, self.dim)
+    return jax.nn.one_hot(idx, self.dim)
+
+  def encode(self, code: jax.Array) -> jax.Array:
+    """Network input for a code `[..., size]`: continuous codes are centred to [-1, 1] so the
+    code has the same scale as normalized observations; one-hot codes are used as they are."""
+    if self.kind == "continuous":
+      return 2.0 * code - 1.0
+    return code
+
+  def posterior_loss(self, out: jax.Array, code: jax.Array) -> jax.Array:
+    """Per-sample training loss of Q' `[...]`: squared error (continuous), cross-entropy
+    (categorical)."""
+    if self.kind == "continuous":
+      return jnp.sum(jnp.square(out - code), axis=-1)
+    return -jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
+
+  def posterior_reward(self, out: jax.Array, code: jax.Array) -> jax.Array:
+    """r_post `[...]`, higher when Q' recovers the code.
+
+    Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
+    always predicts the prior mean). Categorical: log Q'(c|s,a) + log K, i.e. the variational
+    mutual-information term with the code entropy added, so a uniform (chance) posterior gives 0,
+    a perfect one log K, and a confident wrong one at least `logprob_min + log K`.
+    """
+    if self.kind == "continuous":
+      return -jnp.sum(jnp.square(out - code), axis=-1)
+    logp = jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
+    return jnp.maximum(logp, self.logprob_min) + math.log(self.dim)
+
+  def posterior_accuracy(self, out: jax.Array, code: jax.Array) -> jax.Array:
+    """Per-sample quality for logging `[...]`: 1 if the argmax is right (categorical); for
+    continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact)."""
+    if self.kind == "continuous":
+      err = jnp.sqrt(jnp.sum(jnp.square(out - code), axis=-1) / self.dim)
+      return jnp.clip(1.0 - err, 0.0, 1.0)
+    return (jnp.argmax(out, -1) == jnp.argmax(code, -1)).astype(jnp.float32)
+
+  def grid(self, n: int) -> jax.Array:
+    """`n` codes covering the prior evenly `[n, size]`: midpoints of n equal bins on every axis
+    of [0, 1] (continuous) or the categories in turn (categorical)."""
+    if self.kind == "continuous":
+      c = (jnp.arange(n) + 0.5) / n
+      return jnp.repeat(c[:, None], self.dim, axis=1)
+    return jax.nn.one_hot(jnp.arange(n) % self.dim, self.dim)
+
+
+def make_prior(kind: str, dim: int, logprob_min: float = -10.0) -> LatentPrior:
+  if kind not in ("continuous", "categorical"):
+    raise ValueError(f"unknown latent type {kind!r}; use continuous or categorical")
+  return LatentPrior(kind, dim, logprob_min)

@@ -1,0 +1,103 @@
+"""Policy pi(a | s, c), value V(s, c) and posterior Q'(s, a): plain MLPs (paper: 2 x 256).
+
+The policy is a tanh-squashed diagonal Gaussian: it samples a raw action `u`, the env gets
+`tanh(u)`; PPO ratios are taken on `u`, where the tanh Jacobian cancels.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+_MIN_STD = 1e-3
+
+
+class MLP(nn.Module):
+  hidden: Sequence[int]
+  out: int
+  final_scale: float = 1.0
+
+  @nn.compact
+  def __call__(self, x: jax.Array) -> jax.Array:
+    for h in self.hidden:
+      x = nn.swish(nn.Dense(h, kernel_init=nn.initializers.lecun_uniform())(x))
+    # A small last layer keeps the initial policy near zero mean so early episodes are not
+    # dominated by saturated (|tanh| ~ 1) actions.
+    return nn.Dense(self.out, kernel_init=nn.initializers.variance_scaling(
+        self.final_scale, "fan_in", "uniform"))(x)
+
+
+@struct.dataclass
+class NetworkParams:
+  policy: dict
+  value: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class Networks:
+  """The three MLPs and the input layout they expect."""
+
+  policy: MLP
+  value: MLP
+  posterior: MLP
+  obs_size: int
+  code_size: int
+  action_size: int
+
+  def init(self, key: jax.Array) -> tuple[NetworkParams, dict]:
+    key_pi, key_v, key_q = jax.random.split(key, 3)
+    sc = jnp.zeros((1, self.obs_size + self.code_size))
+    sa = jnp.zeros((1, self.obs_size + self.action_size))
+    params = NetworkParams(policy=self.policy.init(key_pi, sc), value=self.value.init(key_v, sc))
+    return params, self.posterior.init(key_q, sa)
+
+  def policy_dist(self, params: NetworkParams, obs: jax.Array, code_enc: jax.Array):
+    """`(loc, scale)` of the raw-action Gaussian `[..., action_size]` each."""
+    out = self.policy.apply(params.policy, jnp.concatenate([obs, code_enc], -1))
+    loc, scale = jnp.split(out, 2, axis=-1)
+    return loc, jax.nn.softplus(scale) + _MIN_STD
+
+  def value_fn(self, params: NetworkParams, obs: jax.Array, code_enc: jax.Array) -> jax.Array:
+    """V(s, c) `[...]`."""
+    return self.value.apply(params.value, jnp.concatenate([obs, code_enc], -1))[..., 0]
+
+  def posterior_fn(self, post_params: dict, obs: jax.Array, action: jax.Array) -> jax.Array:
+    """Q'(s, a) `[..., posterior_size]` (a prediction of c, or logits)."""
+    return self.posterior.apply(post_params, jnp.concatenate([obs, action], -1))
+
+
+def make_networks(obs_size: int, action_size: int, code_size: int, posterior_size: int,
+                  policy_hidden=(256, 256), value_hidden=(256, 256),
+                  posterior_hidden=(256, 256)) -> Networks:
+  return Networks(
+      policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01),
+      value=MLP(tuple(value_hidden), 1),
+      posterior=MLP(tuple(posterior_hidden), posterior_size),
+      obs_size=obs_size, code_size=code_size, action_size=action_size)
+
+
+# --- tanh-squashed Gaussian ---------------------------------------------------------------
+def sample_raw(key: jax.Array, loc: jax.Array, scale: jax.Array) -> jax.Array:
+  return loc + scale * jax.random.normal(key, loc.shape)
+
+
+def raw_log_prob(raw: jax.Array, loc: jax.Array, scale: jax.Array) -> jax.Array:
+  """log N(raw; loc, scale) summed over action dims `[...]`."""
+  z = (raw - loc) / scale
+  return jnp.sum(-0.5 * z * z - jnp.log(scale) - 0.5 * jnp.log(2 * jnp.pi), axis=-1)
+
+
+def tanh_log_det_jacobian(raw: jax.Array) -> jax.Array:
+  """log |d tanh(u)/du| summed `[...]`, in the overflow-free form 2(log 2 - u - softplus(-2u))."""
+  return jnp.sum(2.0 * (jnp.log(2.0) - raw - jax.nn.softplus(-2.0 * raw)), axis=-1)
+
+
+def entropy(key: jax.Array, loc: jax.Array, scale: jax.Array) -> jax.Array:
+  """One-sample estimate of the squashed distribution's entropy `[...]`."""
+  gauss = jnp.sum(0.5 + 0.5 * jnp.log(2 * jnp.pi) + jnp.log(scale), axis=-1)
+  return gauss + tanh_log_det_jacobian(sample_raw(key, loc, scale))

@@ -1,0 +1,190 @@
+"""One InfoRL iteration (Algorithm 1), as a single pure function to jit:
+
+    rollout (U unrolls x T steps x B envs)
+      -> observation statistics
+      -> posterior reward with Q'_phi_i (before its update)
+      -> epochs x minibatches of PPO + posterior steps (nested lax.scan)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import optax
+from brax.envs.base import State
+from flax import struct
+
+from inforl_jax import losses
+from inforl_jax import networks as nets
+from inforl_jax.config import Config
+from inforl_jax.envs import TrainingEnv
+from inforl_jax.latent import LatentPrior
+from inforl_jax.normalization import RunningStats, init_stats, normalize, update_stats
+from inforl_jax.rollout import Transition, finished_episode_stats, unroll
+
+
+@struct.dataclass
+class Hyper:
+  """Scalars that are traced (not compiled in), so one program can be vmapped over them."""
+
+  posterior_weight: jax.Array
+  learning_rate: jax.Array
+  posterior_learning_rate: jax.Array
+  entropy_cost: jax.Array
+
+  @classmethod
+  def from_config(cls, c: Config) -> Hyper:
+    f = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    return cls(f(c.posterior_weight), f(c.learning_rate), f(c.posterior_learning_rate),
+               f(c.entropy_cost))
+
+
+@struct.dataclass
+class TrainState:
+  params: nets.NetworkParams
+  posterior_params: dict
+  opt_state: optax.OptState
+  posterior_opt_state: optax.OptState
+  obs_stats: RunningStats
+  env_state: State
+  iteration: jax.Array
+  """Iterations completed `[]` int32."""
+
+
+def make_optimizer(max_grad_norm: float) -> optax.GradientTransformation:
+  # The step size is applied outside (see `_apply`) so it can be a traced sweep value.
+  return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.scale_by_adam())
+
+
+def _apply(params, updates, lr):
+  return jax.tree.map(lambda p, u: p - lr * u, params, updates)
+
+
+class Learner:
+  """Everything static about a run: env, prior, networks, optimizer, config."""
+
+  def __init__(self, config: Config, env: TrainingEnv, networks: nets.Networks,
+               prior: LatentPrior):
+    self.config = config
+    self.env = env
+    self.networks = networks
+    self.prior = prior
+    self.optimizer = make_optimizer(config.max_grad_norm)
+
+  # --- init ------------------------------------------------------------------------------
+  def init(self, key: jax.Array) -> TrainState:
+    key_net, key_env = jax.random.split(key)
+    params, post_params = self.networks.init(key_net)
+    return TrainState(
+        params=params, posterior_params=post_params,
+        opt_state=self.optimizer.init(params),
+        posterior_opt_state=self.optimizer.init(post_params),
+        obs_stats=init_stats(self.env.obs_size),
+        env_state=self.env.reset(key_env, self.config.num_envs),
+        iteration=jnp.zeros((), jnp.int32))
+
+  # --- acting ----------------------------------------------------------------------------
+  def act_fn(self, params: nets.NetworkParams, stats: RunningStats,
+             deterministic: bool = False) -> Callable:
+    norm = self.config.normalize_observations
+
+    def act(key, obs, code):
+      loc, scale = self.networks.policy_dist(params, normalize(stats, obs, norm),
+                                             self.prior.encode(code))
+      raw = loc if deterministic else nets.sample_raw(key, loc, scale)
+      return raw, jnp.tanh(raw), nets.raw_log_prob(raw, loc, scale)
+
+    return act
+
+  # --- stages ----------------------------------------------------------------------------
+  def rollout(self, ts: TrainState, key: jax.Array) -> tuple[State, Transition]:
+    """`num_unrolls` consecutive unrolls → data `[U, T, B, ...]`."""
+    act = self.act_fn(ts.params, ts.obs_stats)
+
+    def one(env_state, key_u):
+      return unroll(self.env, env_state, act, key_u, self.config.unroll_length)
+
+    return jax.lax.scan(one, ts.env_state, jax.random.split(key, self.config.num_unrolls))
+
+  def posterior_reward(self, post_params, obs_n: jax.Array, data: Transition):
+    """r_post `[...]` and Q' accuracy from the *current* posterior, gradients stopped."""
+    out = jax.lax.stop_gradient(self.networks.posterior_fn(post_params, obs_n, data.action))
+    return self.prior.posterior_reward(out, data.code), self.prior.posterior_accuracy(out, data.code)
+
+  def sgd_step(self, carry, mb, hyper: Hyper):
+    """One minibatch: a PPO step and a posterior step. `mb` leaves are `[T, batch_size, ...]`."""
+    params, opt_state, post_params, post_opt_state, key = carry
+    key, key_loss = jax.random.split(key)
+    c = self.config
+    (_, m), grads = jax.value_and_grad(losses.ppo_loss, has_aux=True)(
+        params, self.networks, self.prior, mb["obs_n"], mb["next_obs_n"], mb["data"],
+        mb["rewards"], key_loss, discount=c.discounting, gae_lambda=c.gae_lambda,
+        clipping_epsilon=c.clipping_epsilon, entropy_cost=hyper.entropy_cost,
+        value_loss_coef=c.value_loss_coef, normalize_advantage=c.normalize_advantage)
+    updates, opt_state = self.optimizer.update(grads, opt_state)
+    params = _apply(params, updates, hyper.learning_rate)
+
+    (_, pm), pgrads = jax.value_and_grad(losses.posterior_loss, has_aux=True)(
+        post_params, self.networks, self.prior, mb["obs_n"], mb["data"].action, mb["data"].code)
+    pupdates, post_opt_state = self.optimizer.update(pgrads, post_opt_state)
+    post_params = _apply(post_params, pupdates, hyper.posterior_learning_rate)
+    return (params, opt_state, post_params, post_opt_state, key), {**m, **pm}
+
+  def epoch(self, carry, key_perm: jax.Array, batch: dict, hyper: Hyper):
+    """Shuffles the `[S, T, ...]` segments into minibatches and scans `sgd_step` over them."""
+    c = self.config
+    perm = jax.random.permutation(key_perm, c.num_envs * c.num_unrolls)
+
+    def to_minibatches(x):
+      x = x[perm].reshape(c.num_minibatches, c.batch_size, *x.shape[1:])
+      return jnp.swapaxes(x, 1, 2)  # [M, T, batch_size, ...]: time-major for GAE
+
+    mbs = jax.tree.map(to_minibatches, batch)
+    return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs)
+
+  # --- the iteration ---------------------------------------------------------------------
+  def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
+    c = self.config
+    key_roll, key_sgd, key_epochs = jax.random.split(key, 3)
+    env_state, data = self.rollout(ts, key_roll)  # [U, T, B, ...]
+
+    stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
+    obs_n = normalize(stats, data.obs, c.normalize_observations)
+    next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
+    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_n, data)
+    rewards = (data.reward + hyper.posterior_weight * r_post) * c.reward_scaling
+
+    def segments(x):  # [U, T, B, ...] -> [U * B, T, ...]
+      x = jnp.swapaxes(x, 1, 2)
+      return x.reshape(x.shape[0] * x.shape[1], *x.shape[2:])
+
+    batch = jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n, "data": data,
+                                    "rewards": rewards})
+    carry = (ts.params, ts.opt_state, ts.posterior_params, ts.posterior_opt_state, key_sgd)
+    carry, sgd_metrics = jax.lax.scan(
+        lambda cr, k: self.epoch(cr, k, batch, hyper), carry,
+        jax.random.split(key_epochs, c.num_updates_per_batch))
+    params, opt_state, post_params, post_opt_state, _ = carry
+
+    metrics = {
+        **jax.tree.map(jnp.mean, sgd_metrics),
+        **finished_episode_stats(data),
+        "reward_env": jnp.mean(data.reward),
+        "reward_posterior": jnp.mean(r_post),
+        "posterior_accuracy_rollout": jnp.mean(post_acc),
+        "nan_resets": jnp.sum(data.nan),
+        **{f"env/{k}": jnp.mean(v) for k, v in data.metrics.items()},
+    }
+    new_ts = TrainState(params=params, posterior_params=post_params, opt_state=opt_state,
+                        posterior_opt_state=post_opt_state, obs_stats=stats, env_state=env_state,
+                        iteration=ts.iteration + 1)
+    return new_ts, metrics
+
+  def run(self, ts: TrainState, key: jax.Array, hyper: Hyper, num_iterations: int):
+    """`num_iterations` iterations in one `lax.scan`; iteration i uses `fold_in(key, i)` so a
+    resumed run continues the same key stream. Metrics come back stacked `[num_iterations]`."""
+    def body(ts, _):
+      return self.iteration(ts, jax.random.fold_in(key, ts.iteration), hyper)
+    return jax.lax.scan(body, ts, None, length=num_iterations)

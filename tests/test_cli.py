@@ -1,0 +1,75 @@
+"""The command line: clear one-line errors, nothing written on bad input, a tiny real run."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+import train as cli  # noqa: E402
+
+
+def _run_main(argv, capsys):
+  rc = cli.main(argv)
+  out = capsys.readouterr()
+  return rc, out.out, out.err
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["--env", "no_such_env"], "unknown env 'no_such_env'; valid names:"),
+    (["--env", "toy_point", "--num-envs", "100", "--batch-size", "128", "--num-minibatches", "8"],
+     "must be a multiple of num_envs"),
+    (["--env", "toy_point", "--posterior-weight", "-1"], "posterior_weight (lambda) must be"),
+    (["--env", "toy_point", "--latent-dim", "1", "--latent", "categorical"], "categories K"),
+])
+def test_bad_input_one_line_error_and_nothing_written(argv, msg, capsys, tmp_path):
+  rc, out, err = _run_main(argv + ["--out", str(tmp_path)], capsys)
+  assert rc == 2
+  lines = err.strip().splitlines()
+  assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0]
+  assert os.listdir(tmp_path) == []
+
+
+def test_resume_without_checkpoint_is_an_error(capsys, tmp_path):
+  (tmp_path / "config.json").write_text(json.dumps({"env": "toy_point"}))
+  rc, _, err = _run_main(["--resume", str(tmp_path)], capsys)
+  assert rc == 2 and "no checkpoint" in err and len(err.strip().splitlines()) == 1
+  rc, _, err = _run_main(["--resume", str(tmp_path / "nothing")], capsys)
+  assert rc == 2 and "not a run directory" in err
+
+
+def test_every_config_field_is_a_flag_with_help():
+  import dataclasses
+
+  from inforl_jax import Config
+  text = cli.build_parser().format_help()
+  for f in dataclasses.fields(Config):
+    flag = "--" + f.name.replace("_", "-")
+    assert flag in text, flag
+  docs = cli._field_docs()
+  assert set(docs) == {f.name for f in dataclasses.fields(Config)}
+
+
+def test_cli_subprocess_unknown_env_exit_code():
+  r = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), "--env", "bogus"],
+                     capture_output=True, text=True, timeout=120)
+  assert r.returncode == 2
+  assert r.stderr.strip().splitlines()[-1].startswith("error: unknown env 'bogus'")
+  assert "warp" not in r.stdout
+
+
+def test_cli_tiny_run_prints_progress(capsys, tmp_path):
+  rc, out, err = _run_main(
+      ["--env", "toy_point", "--num-envs", "8", "--batch-size", "8", "--num-minibatches", "2",
+       "--unroll-length", "4", "--total-steps", "128", "--log-every", "2",
+       "--policy-hidden", "16", "16", "--value-hidden", "16", "--posterior-hidden", "16",
+       "--out", str(tmp_path), "--run-name", "x", "--eval-episodes", "2"], capsys)
+  assert rc == 0, err
+  lines = out.strip().splitlines()
+  assert lines[0].startswith("no GPU: using the reduced CPU preset")
+  assert any("steps/s" in ln and "ETA" in ln for ln in lines)
+  cfg = json.loads((tmp_path / "x" / "config.json").read_text())
+  assert cfg["policy_hidden"] == [16, 16] and cfg["num_envs"] == 8

@@ -1,0 +1,61 @@
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from inforl_jax.latent import make_prior
+
+
+def test_continuous_sample_range_and_shape():
+  p = make_prior("continuous", 2)
+  c = p.sample(jax.random.PRNGKey(0), (1000,))
+  assert c.shape == (1000, 2)
+  assert float(c.min()) >= 0 and float(c.max()) <= 1
+  assert abs(float(c.mean()) - 0.5) < 0.03
+  np.testing.assert_allclose(p.encode(jnp.array([0.0, 0.5, 1.0])), [-1, 0, 1])
+
+
+def test_categorical_sample_is_one_hot_uniform():
+  p = make_prior("categorical", 4)
+  c = p.sample(jax.random.PRNGKey(1), (4000,))
+  assert c.shape == (4000, 4)
+  np.testing.assert_allclose(c.sum(-1), 1.0)
+  np.testing.assert_allclose(c.mean(0), 0.25, atol=0.03)
+
+
+def test_continuous_posterior_reward_sign_and_scale():
+  p = make_prior("continuous", 1)
+  c = p.sample(jax.random.PRNGKey(2), (20000,))
+  assert float(jnp.max(jnp.abs(p.posterior_reward(c, c)))) == 0.0  # exact posterior: 0
+  mean_guess = jnp.full_like(c, 0.5)
+  r = p.posterior_reward(mean_guess, c)
+  assert float(r.max()) <= 0.0
+  assert abs(float(r.mean()) + 1 / 12) < 0.003  # chance level is -Var(U(0,1)) = -1/12
+  # closer predictions earn more
+  assert float(p.posterior_reward(c + 0.1, c).mean()) > float(p.posterior_reward(c + 0.3, c).mean())
+  np.testing.assert_allclose(p.posterior_loss(mean_guess, c), -r, rtol=1e-6)
+
+
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
+  p = make_prior("categorical", k, logprob_min=-10.0)
+  codes = jax.nn.one_hot(jnp.arange(k), k)
+  uniform = jnp.zeros((k, k))
+  np.testing.assert_allclose(p.posterior_reward(uniform, codes), 0.0, atol=1e-6)
+  confident_right = 50.0 * codes
+  np.testing.assert_allclose(p.posterior_reward(confident_right, codes), math.log(k), atol=1e-5)
+  confident_wrong = 50.0 * jnp.roll(codes, 1, axis=1)
+  np.testing.assert_allclose(p.posterior_reward(confident_wrong, codes), -10.0 + math.log(k),
+                             atol=1e-5)
+  # the loss is the cross-entropy (log K at chance)
+  np.testing.assert_allclose(p.posterior_loss(uniform, codes), math.log(k), atol=1e-6)
+  np.testing.assert_allclose(p.posterior_accuracy(confident_right, codes), 1.0)
+  np.testing.assert_allclose(p.posterior_accuracy(confident_wrong, codes), 0.0)
+
+
+def test_grid_covers_prior():
+  np.testing.assert_allclose(make_prior("continuous", 1).grid(4)[:, 0], [0.125, 0.375, 0.625, 0.875])
+  g = make_prior("categorical", 3).grid(6)
+  np.testing.assert_allclose(g.argmax(-1), [0, 1, 2, 0, 1, 2])

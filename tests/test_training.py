@@ -1,0 +1,126 @@
+"""End-to-end trainer tests: fast ones on the physics-free toy env, one tiny MJX run per env."""
+
+import json
+import os
+
+import jax
+import numpy as np
+import pytest
+
+import envs_mjx
+import inforl_jax
+from conftest import MJX_ENVS
+from inforl_jax import checkpoint
+
+envs_mjx.register("toy_cost", envs_mjx.EnvSpec("toy_env", "PointEnv", {"action_cost": 1.0}))
+
+TINY_NETS = dict(policy_hidden=(32, 32), value_hidden=(32, 32), posterior_hidden=(32, 32))
+
+
+def toy_config(**kw):
+  base = dict(env="toy_point", num_envs=16, batch_size=16, num_minibatches=2, unroll_length=4,
+              num_updates_per_batch=2, total_steps=16 * 2 * 4 * 3, episode_length=20,
+              reward_scaling=1.0, log_every=1, checkpoint_every=1, eval_episodes=4, **TINY_NETS)
+  base.update(kw)
+  return inforl_jax.Config(**base)
+
+
+def _leaves_equal(a, b):
+  return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+
+
+def test_same_seed_same_metrics_different_seed_different():
+  train = jax.jit(inforl_jax.make_train(toy_config()))
+  _, m1 = train(jax.random.PRNGKey(3))
+  _, m2 = train(jax.random.PRNGKey(3))
+  _, m3 = train(jax.random.PRNGKey(4))
+  assert _leaves_equal(m1, m2)
+  assert not np.array_equal(m1["policy_loss"], m3["policy_loss"])
+
+
+def test_lambda_zero_is_plain_ppo():
+  """With lambda = 0 the posterior cannot influence the policy: changing how the posterior
+  learns leaves the policy/value trajectory bit-identical."""
+  key = jax.random.PRNGKey(0)
+  ts_a, _ = jax.jit(inforl_jax.make_train(toy_config(posterior_weight=0.0)))(key)
+  ts_b, _ = jax.jit(inforl_jax.make_train(
+      toy_config(posterior_weight=0.0, posterior_learning_rate=3e-2)))(key)
+  assert _leaves_equal(ts_a.params, ts_b.params)
+  assert not _leaves_equal(ts_a.posterior_params, ts_b.posterior_params)
+  ts_c, _ = jax.jit(inforl_jax.make_train(
+      toy_config(posterior_weight=1.0, posterior_learning_rate=3e-2)))(key)
+  assert not _leaves_equal(ts_a.params, ts_c.params)
+
+
+def test_posterior_reward_makes_the_policy_encode_the_code():
+  """Toy task where every action costs reward: plain PPO learns to spend less, InfoRL spends
+  reward to make the code recoverable from (s, a)."""
+  cfg = toy_config(env="toy_cost", latent="categorical", latent_dim=2, num_envs=64,
+                   batch_size=64, num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
+                   total_steps=64 * 4 * 8 * 40, episode_length=50, entropy_cost=1e-3,
+                   learning_rate=1e-3, posterior_learning_rate=1e-3)
+  out = {}
+  for lam in (0.0, 1.0):
+    _, m = jax.jit(inforl_jax.make_train(cfg.replace(posterior_weight=lam)))(jax.random.PRNGKey(0))
+    out[lam] = jax.device_get(m)
+  plain, info = out[0.0], out[1.0]
+  assert plain["episode_return"][-1] > plain["episode_return"][0] + 3.0  # PPO learns the task
+  assert info["posterior_accuracy_rollout"][-3:].min() > 0.98
+  assert info["reward_posterior"][-1] > plain["reward_posterior"][-1] + 0.1
+  assert info["episode_return"][-1] < plain["episode_return"][-1]  # it paid for the signal
+
+
+def test_host_train_writes_run_dir_and_resumes(tmp_path):
+  cfg = toy_config(out=str(tmp_path), run_name="r")
+  s = inforl_jax.train(cfg, quiet=True)
+  run = tmp_path / "r"
+  assert s["run_dir"] == str(run)
+  assert json.loads((run / "config.json").read_text())["env"] == "toy_point"
+  rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+  assert [r["iteration"] for r in rows] == [1, 2, 3]
+  assert all(np.isfinite(r["policy_loss"]) for r in rows)
+  assert os.listdir(run / "tb")
+  assert checkpoint.latest_step(str(run / "checkpoints")) == 3
+  assert len(json.loads((run / "eval.json").read_text())["returns"]) == 4
+
+  # interrupt after iteration 2: drop the last checkpoint, resume redoes iteration 3
+  import shutil
+  shutil.rmtree(run / "checkpoints" / "3")
+  inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
+  rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+  assert [r["iteration"] for r in rows] == [1, 2, 3, 3]
+  assert checkpoint.latest_step(str(run / "checkpoints")) == 3
+
+  learner, ts = inforl_jax.load(str(run))
+  assert int(ts.iteration) == 3
+
+  with pytest.raises(inforl_jax.ConfigError, match="already holds a run"):
+    inforl_jax.train(cfg, quiet=True)
+
+
+def test_corrupt_checkpoint_gives_clear_error(tmp_path):
+  cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4, eval_episodes=0)
+  inforl_jax.train(cfg, quiet=True)
+  ckpt = tmp_path / "r" / "checkpoints" / "1"
+  for root, _, files in os.walk(ckpt):
+    for f in files:
+      p = os.path.join(root, f)
+      with open(p, "r+b") as fh:
+        fh.truncate(max(os.path.getsize(p) // 3, 0))
+  with pytest.raises(checkpoint.CheckpointError, match="unreadable"):
+    inforl_jax.load(str(tmp_path / "r"))
+
+
+@pytest.mark.parametrize("name", MJX_ENVS)
+def test_tiny_training_run_on_every_env(name):
+  """One iteration of the full jitted update on each real env: finite, non-trivial metrics."""
+  cfg = inforl_jax.Config(env=name, num_envs=4, batch_size=4, num_minibatches=2, unroll_length=4,
+                          num_updates_per_batch=1, total_steps=2 * 4 * 2 * 4, **TINY_NETS)
+  ts, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+  m = jax.device_get(m)
+  for k in ("policy_loss", "value_loss", "posterior_loss", "reward_env", "reward_posterior"):
+    assert np.all(np.isfinite(m[k])), k
+  assert int(ts.iteration) == 2
+  assert m["nan_resets"].sum() == 0
+  code = np.asarray(ts.env_state.info["code"])
+  assert code.shape == (4, envs_mjx.spec(name).latent_dim)
