@@ -18,6 +18,7 @@ import dataclasses  # noqa: E402
 import importlib  # noqa: E402
 import io  # noqa: E402
 import sys  # noqa: E402
+import warnings  # noqa: E402
 from typing import Any  # noqa: E402
 
 
@@ -33,6 +34,10 @@ def _quiet_mjx_import() -> None:
 
 
 _quiet_mjx_import()
+# We use Brax for its env API and MJX pipeline only; its "not actively maintained" notice would
+# otherwise print on every env construction.
+warnings.filterwarnings("ignore", message="Brax System, piplines and environments")
+warnings.filterwarnings("ignore", message="JAXopt is no longer maintained")
 
 
 @dataclasses.dataclass(frozen=True)

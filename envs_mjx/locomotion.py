@@ -57,7 +57,7 @@ def direction_forward_reward(
 def speed_forward_reward(
     x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array
 ) -> jax.Array:
-  """Walker2dSpeed/HumanoidSpeed's forward reward: 1 if `x − x_prev > d_threshold` (strictly), else 0.
+  """Walker2dSpeed/HumanoidSpeed's forward reward: 1 if `x − x_prev > d_threshold` (strict), else 0.
 
   Args:
     x_prev: (...) x position before the step (m).
@@ -71,14 +71,16 @@ def speed_forward_reward(
 
 
 class AntDirection(ant.Ant):
-  """Brax Ant, rewarded for moving away from the origin in any planar direction (paper eq. 4.1).
+  """Brax Ant, rewarded for moving away from the origin in any planar direction (paper §4).
 
   Reward = `direction_forward_reward(torso_xy_prev, torso_xy, dt)` + healthy_reward − ctrl_cost
-  (Brax's contact cost is 0 as in Brax), dt = 0.05 s. Termination when the torso height leaves
+  (the contact cost is 0, as in Brax), dt = 0.05 s. Termination when the torso height leaves
   `healthy_z_range`, as in Brax.
 
-  Note the formula pays only the outward half of any radial jitter, so shaking in place earns a
-  (small) positive forward reward; that is the paper's definition and is kept.
+  The formula pays the outward half of any radial jitter, so flailing in place earns forward
+  reward: measured over 64 episodes, uniform random actions earn 0.96 per step while their net
+  radial speed is 0.26 m/s (zero action: 0.04 per step). That is the paper's definition and is
+  kept; a policy still gains most by moving straight out, which is what the latent code varies.
 
   The observation is Brax's (27,) with the torso (x, y) excluded by default
   (`exclude_current_positions_from_observation=True`); the heading (torso quaternion) is observed,
@@ -133,21 +135,28 @@ class AntDirection(ant.Ant):
 
 
 class Walker2dSpeed(walker2d.Walker2d):
-  """Brax Walker2d, rewarded 1 per step for moving forward faster than a threshold (paper eq. 4.2).
+  """Brax Walker2d, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(x_prev, x, d_threshold)` + healthy_reward
   − ctrl_cost, with x the TORSO x position (what Brax's Walker2d uses for its velocity) and
   dt = 4 × 0.002 = 0.008 s. Termination as in Brax (torso height outside `healthy_z_range` or torso
   pitch outside `healthy_angle_range`).
 
-  `d_threshold` default 0.004 m per step = 0.5 m/s. Measured with this env (256 episodes of 1000
-  steps each per policy, per-step torso dx while alive): a zero-action policy stands still or
-  topples, <BASELINE NUMBERS>. So standing still and falling earn ~nothing, while any gait slower
-  than a human stroll (~1 m/s) and up to the fastest runners (trained Walker2d policies reach
-  3–6 m/s) pays the same 1, which is what lets the latent code select the speed.
+  `d_threshold` default 0.005 m per step = 0.625 m/s (speed = d_threshold / dt). Measured on this
+  env, 64 episodes per policy from Brax's reset noise, per-step torso dx while alive:
+    * zero action (stands, then topples backward after ~105 steps): max dx 0.00007 m (0.008 m/s);
+    * uniform random actions in [-1, 1] (falls in ~18 steps): max 0.00427 m (0.53 m/s), 99th
+      percentile 0.0019 m;
+    * zero action from a 0.2 rad forward lean (falls forward, ~75 steps): max 0.00352 m (0.44 m/s).
+  None of these steps pays at 0.005 m (at 0.004 m random flailing already scores), so standing,
+  flailing and toppling from a lean earn nothing, while a slow walk (~0.6–1 m/s for a body with
+  ~1 m legs) and every faster gait pay the same 1, which is what lets the latent code pick the
+  speed. A hard fall cannot be told from walking by speed (from a 0.5 rad lean the torso reaches
+  1.57 m/s and 28 of its 57 steps pay), but it ends the episode and with it the healthy reward.
 
-  Brax's healthy reward (1.0) is kept: it equals the forward reward's value, so walking doubles the
-  per-step reward over standing, <HEALTHY NOTE>.
+  Brax's healthy reward (1.0) is kept: Brax's forward reward pays 1 at 1 m/s, so the 0/1 forward
+  reward keeps Brax's balance between surviving and moving forward, and walking doubles the
+  per-step reward of standing still (measured zero-action return: 110 over ~105 steps).
 
   Walker2d is planar (x–z), so the `y_position` metric is identically 0.
 
@@ -156,7 +165,7 @@ class Walker2dSpeed(walker2d.Walker2d):
   `forward_reward` (= `reward_forward`) and `y_position` (0).
   """
 
-  def __init__(self, d_threshold: float = 0.004, backend: str = "mjx", **kwargs: Any):
+  def __init__(self, d_threshold: float = 0.005, backend: str = "mjx", **kwargs: Any):
     """Args:
     d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
     backend: Brax physics backend.
@@ -206,7 +215,7 @@ class Walker2dSpeed(walker2d.Walker2d):
 
 
 class HumanoidSpeed(humanoid.Humanoid):
-  """Brax Humanoid, rewarded 1 per step for moving forward faster than a threshold (paper eq. 4.2).
+  """Brax Humanoid, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(com_x_prev, com_x, d_threshold)`
   + healthy_reward − ctrl_cost, with x the CENTER OF MASS x position (what Brax's Humanoid uses for
@@ -216,9 +225,21 @@ class HumanoidSpeed(humanoid.Humanoid):
   `forward_reward_weight` defaults to 1.0, not Brax's 1.25: Brax's weight scales a velocity in m/s,
   the paper's forward reward is exactly 1 per forward step.
 
-  `d_threshold` default <D> m per step = <V> m/s. Measured with this env <BASELINE NUMBERS>.
+  `d_threshold` default 0.012 m per step = 0.8 m/s (speed = d_threshold / dt). Measured on this
+  env, 64 episodes per policy from Brax's reset noise, per-step center-of-mass dx while alive:
+    * zero action (collapses, terminated after ~41 steps): max dx 0.0062 m (0.42 m/s);
+    * uniform random actions in [-1, 1] (falls in ~22 steps): max 0.0104 m (0.69 m/s), 99th
+      percentile 0.0078 m;
+    * zero action from a 0.2 rad forward lean (falls forward, ~38 steps): max 0.0142 m (0.95 m/s).
+  No standing, collapsing or flailing step pays at 0.012 m (at 0.0075 m = 0.5 m/s, 1.3% of random
+  steps and 44% of lean-fall steps would); a fall from a 0.2 rad lean still pays 7.4 of its 38 steps
+  (from 0.5 rad, 9 of 26: falls reach 1.1 m/s and cannot be told from walking by speed) but ends
+  the episode and with it 5 per step of healthy reward. Walking at a slow human pace (~1 m/s) and
+  anything faster pays the same 1.
 
-  Brax's healthy reward (5.0) is kept, <HEALTHY NOTE>.
+  Brax's healthy reward (5.0) is kept: Brax's forward reward `1.25 * v` equals this env's 1 at
+  v = 0.8 m/s, the threshold, so the balance between surviving and moving forward is Brax's
+  (measured zero-action return: 206 over ~41 steps).
 
   Metrics (Brax's names, float32 scalars): `forward_reward` and `reward_linvel` (both the new
   forward reward, weighted), `reward_quadctrl`, `reward_alive`, `x_position`, `y_position`,
@@ -227,7 +248,7 @@ class HumanoidSpeed(humanoid.Humanoid):
 
   def __init__(
       self,
-      d_threshold: float = 0.0075,
+      d_threshold: float = 0.012,
       forward_reward_weight: float = 1.0,
       backend: str = "mjx",
       **kwargs: Any,

@@ -113,7 +113,7 @@ class TrainingEnv:
 
     steps = own["steps"] + 1.0
     termination = jnp.maximum(nxt.done, bad)
-    truncation = jnp.where((steps >= self.episode_length) & (termination == 0), 1.0, 0.0)
+    truncation = ((steps >= self.episode_length) & (termination == 0)).astype(jnp.float32)
     done = (termination + truncation) > 0
     episode_return = own["episode_return"] + reward
 
@@ -130,4 +130,4 @@ class TrainingEnv:
     out = StepOutput(reward=reward, termination=termination, truncation=truncation,
                      next_obs=next_obs, code=own["code"], episode_return=episode_return,
                      episode_length=steps, nan=bad, metrics=metrics)
-    return new_state, out
+    return strong_types(new_state), out

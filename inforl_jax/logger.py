@@ -50,10 +50,12 @@ class RunLogger:
       self._tb.flush()
     if not self.quiet:
       sps = row.get("steps_per_second") or float("nan")
-      eta = (total_steps - step) / sps if sps and sps > 0 else float("nan")
+      # The first chunk's rate includes compilation; an ETA from it would be far off.
+      first = row.get("includes_compile", False)
+      eta = (total_steps - step) / sps if sps > 0 and not first else float("nan")
       ret = row.get("episode_return")
       parts = [f"it {row['iteration']}", f"steps {_fmt_count(step)}/{_fmt_count(total_steps)}",
-               f"{_fmt_count(sps)} steps/s",
+               f"{_fmt_count(sps)} steps/s" + (" (incl. compile)" if first else ""),
                f"return {ret:.1f}" if ret is not None else "return -",
                f"post loss {row.get('posterior_loss', float('nan')):.4f}",
                f"acc {row.get('posterior_accuracy_rollout', float('nan')):.3f}",

@@ -136,6 +136,9 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
   log = RunLogger(run_dir, quiet=quiet)
   last_row: dict = {}
   last_ckpt = int(ts.iteration)
+  if not quiet:
+    print(f"run dir {run_dir}; {total_iters} iterations of {config.steps_per_iteration:,} steps; "
+          f"compiling the training step...", flush=True)
   try:
     while int(ts.iteration) < total_iters:
       t0 = time.time()
@@ -143,10 +146,13 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
       metrics = jax.device_get(metrics)
       it = int(ts.iteration)
       dt = time.time() - t0
-      if last_row == {} and not quiet:
+      first = last_row == {}
+      if first and not quiet:
         print(f"compiled and ran the first chunk in {time.time() - t_compile:.1f}s", flush=True)
       last_row = chunk_row(metrics, it, it * config.steps_per_iteration,
                            chunk * config.steps_per_iteration / dt)
+      if first:
+        last_row["includes_compile"] = True
       log.log(last_row, total_steps)
       if it - last_ckpt >= config.checkpoint_every or it >= total_iters:
         checkpoint.save(mngr, ts)

@@ -160,7 +160,10 @@ class Learner:
       x = jnp.swapaxes(x, 1, 2)
       return x.reshape(x.shape[0] * x.shape[1], *x.shape[2:])
 
-    batch = jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n, "data": data,
+    # Only what the losses read is shuffled each epoch (gathers cost memory bandwidth).
+    lean = data.replace(obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(),
+                        nan=(), metrics={})
+    batch = jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n, "data": lean,
                                     "rewards": rewards})
     carry = (ts.params, ts.opt_state, ts.posterior_params, ts.posterior_opt_state, key_sgd)
     carry, sgd_metrics = jax.lax.scan(

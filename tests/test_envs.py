@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import envs_mjx
+
 from conftest import MJX_ENVS
 
 

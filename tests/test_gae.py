@@ -33,6 +33,6 @@ def test_gae_matches_python_reference(gamma, lam):
 
 
 def test_truncation_bootstraps_and_termination_does_not():
-  r = np.zeros((1, 2)); v = np.zeros((1, 2)); nv = np.full((1, 2), 10.0)
+  r, v, nv = np.zeros((1, 2)), np.zeros((1, 2)), np.full((1, 2), 10.0)
   adv, _ = compute_gae(r, v, nv, np.array([[1.0, 0.0]]), np.array([[0.0, 1.0]]), 0.5, 0.9)
   np.testing.assert_allclose(adv, [[0.0, 5.0]])

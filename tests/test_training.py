@@ -9,8 +9,9 @@ import pytest
 
 import envs_mjx
 import inforl_jax
-from conftest import MJX_ENVS
 from inforl_jax import checkpoint
+
+from conftest import MJX_ENVS
 
 envs_mjx.register("toy_cost", envs_mjx.EnvSpec("toy_env", "PointEnv", {"action_cost": 1.0}))
 
@@ -113,14 +114,30 @@ def test_corrupt_checkpoint_gives_clear_error(tmp_path):
 
 @pytest.mark.parametrize("name", MJX_ENVS)
 def test_tiny_training_run_on_every_env(name):
-  """One iteration of the full jitted update on each real env: finite, non-trivial metrics."""
+  """Two iterations of the full jitted update on each real env, with episodes cut at 3 steps
+  so the auto-reset runs: finite metrics, codes of the env's prior, no NaN resets."""
   cfg = inforl_jax.Config(env=name, num_envs=4, batch_size=4, num_minibatches=2, unroll_length=4,
-                          num_updates_per_batch=1, total_steps=2 * 4 * 2 * 4, **TINY_NETS)
+                          num_updates_per_batch=1, total_steps=2 * 4 * 2 * 4, episode_length=3,
+                          **TINY_NETS)
   ts, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
   m = jax.device_get(m)
   for k in ("policy_loss", "value_loss", "posterior_loss", "reward_env", "reward_posterior"):
     assert np.all(np.isfinite(m[k])), k
   assert int(ts.iteration) == 2
   assert m["nan_resets"].sum() == 0
+  assert m["episodes"].sum() >= 4 * 16 // 3 - 4  # every slot was truncated (or terminated)
   code = np.asarray(ts.env_state.info["code"])
   assert code.shape == (4, envs_mjx.spec(name).latent_dim)
+
+
+def test_chunk_output_state_has_init_types_so_the_host_loop_compiles_once():
+  """A weak-typed leaf in the carried state makes the second chunk recompile (~1 min on CPU)."""
+  learner = inforl_jax.make_learner(toy_config())
+  ts0 = jax.jit(learner.init)(jax.random.PRNGKey(0))
+  run = jax.jit(lambda ts, k: learner.run(ts, k, inforl_jax.Hyper.from_config(learner.config), 1))
+  ts1, _ = run(ts0, jax.random.PRNGKey(1))
+  sig = lambda t: jax.tree.map(lambda x: (x.shape, x.dtype, x.weak_type), t)  # noqa: E731
+  assert sig(ts0) == sig(ts1)
+  if hasattr(run, "_cache_size"):
+    run(ts1, jax.random.PRNGKey(2))
+    assert run._cache_size() == 1

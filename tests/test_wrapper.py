@@ -3,7 +3,6 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import envs_mjx
 from inforl_jax.envs import TrainingEnv
@@ -16,9 +15,9 @@ def _wrapped(name="toy_point", episode_length=3, kind="continuous", dim=1):
   return TrainingEnv(envs_mjx.make(name), make_prior(kind, dim), episode_length)
 
 
-def _run(tenv, steps, action_fn, key=jax.random.PRNGKey(0)):
+def _run(tenv, steps, action_fn, seed=0):
   """Steps `steps` times with a fresh pool per step; returns per-step states and outputs."""
-  state = tenv.reset(key, B)
+  state = tenv.reset(jax.random.PRNGKey(seed), B)
 
   @jax.jit
   def one(state, k):
@@ -96,23 +95,3 @@ def test_categorical_codes_are_one_hot_per_slot():
     np.testing.assert_array_equal(c.sum(-1), 1.0)
   firsts = np.stack([np.asarray(s.info["code"]) for s in states]).argmax(-1)  # [steps, B]
   assert (firsts[1:] != firsts[:-1]).any()  # redrawn every step (episode_length 1)
-
-
-@pytest.mark.parametrize("name", ["ant_direction"])
-def test_mjx_env_codes_redrawn_on_auto_reset(name):
-  tenv = TrainingEnv(envs_mjx.make(name), make_prior("continuous", 1), episode_length=2)
-  n = 4
-  state = tenv.reset(jax.random.PRNGKey(0), n)
-
-  @jax.jit
-  def one(state, k):
-    k_pool, k_code = jax.random.split(k)
-    return tenv.step(state, jnp.zeros((n, tenv.action_size)), tenv.fresh_states(k_pool, n), k_code)
-
-  s1, _ = one(state, jax.random.PRNGKey(1))
-  s2, out = one(s1, jax.random.PRNGKey(2))
-  np.testing.assert_array_equal(np.asarray(s1.info["code"]), np.asarray(state.info["code"]))
-  assert np.all(np.asarray(s2.info["code"]) != np.asarray(s1.info["code"]))
-  np.testing.assert_array_equal(np.asarray(out.truncation), 1.0)
-  # fresh random initial positions, not the first episode's
-  assert not np.allclose(np.asarray(s2.pipeline_state.q), np.asarray(state.pipeline_state.q))

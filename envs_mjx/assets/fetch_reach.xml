@@ -3,24 +3,30 @@
 
   Derived from gymnasium-robotics 1.4.2 `envs/assets/fetch/{robot,shared,reach}.xml`
   (Farama Foundation, MIT licence): kinematic chain, body positions and quaternions, inertials,
-  joint axes, ranges, damping, armature and the mocap weld are copied from there. The Fetch meshes
-  (fetch_description, CC BY-NC-SA) are NOT used: every geom is a primitive.
+  joint axes, ranges, damping, armature, the table and the mocap weld are copied from there. The
+  Fetch meshes (fetch_description, CC BY-NC-SA 4.0) are NOT used: every geom is a primitive.
 
-  Differences from FetchReach, all chosen to keep robot0:grip on the same trajectory:
-  - The mobile base is fixed at its FetchReach setup pose (slides 0.4049, 0.48, 0; its damping
-    1e11 keeps it still there anyway), so base_link is baked into world coordinates:
-    base_link (0.6918, 0.7441, 0) and torso_lift_link 0.3774 above it.
+  Differences from FetchReach, chosen to keep robot0:grip on the same trajectory:
+  - The mobile base is fixed at its FetchReach setup pose (slides 0.4049, 0.48, 0; their damping
+    1e11 holds it there anyway): base_link is baked in at (0.6918, 0.7441, 0).
   - The torso lift slide is kept: FetchReach starts it at 0, below its 0.0386 lower limit, so the
-    limit pushes it up against damping 1e7 at ~3 mm/s (6 mm over an episode); freezing it moved
-    the grip by 5 mm over 50 steps.
-  - Head pan/tilt joints are removed (nothing on the head touches the arm); the head links stay
-    as jointless bodies so the torso carries the same mass. Fingers are jointless (FetchReach
-    blocks them and resets them to 0 every step). fusestatic merges all of these into parents.
-  - Collisions: only two fingertip spheres (condim 1) against a plane at the table top
-    (z = 0.4), in place of the finger boxes against the table box (and base mesh vs floor,
-    which is irrelevant with the base fixed). The plane is infinite: beyond the table edges the
-    original would let the gripper drop below 0.4, this model does not.
-  - Newton with 4 iterations / 8 line-search steps (FetchReach uses 100 / 50; same trajectories).
+    limit pushes it up against damping 1e7 by ~6 mm over an episode; freezing it moved the grip
+    ~5 mm over 50 steps. (Its speed here is ~25% higher: the base no longer gives way.)
+  - Head pan/tilt joints are removed; the head links stay as jointless bodies so the torso carries
+    the same mass. Fingers are jointless (FetchReach blocks them and resets them to 0 every step).
+    fusestatic merges all of these into their parents.
+  - Collisions: only two fingertip spheres (flush with the bottom of FetchReach's finger boxes,
+    with friction) against a plane at the table top. FetchReach has 8 box-box contact points
+    there (condim 4), which MJX runs ~6x slower; the solref time constant is halved (0.015 ->
+    0.0075) so the 2 points give the same resting penetration (pushed down: grip z 0.4166 vs
+    0.4169). Two more contact pairs (the tips vs one more geom) cost ~30% of the MJX speed on
+    CPU, so none of these is modelled: the table's edges (the plane is infinite: past the far
+    and side edges FetchReach lets the gripper drop, here it stays at the table top; past the
+    near edge FetchReach's base top at z 0.359 stops it ~3.5 cm lower than here), the base, the
+    floor, the palm, and the head meshes stopping a raised upper arm (shoulder lift < ~ -1.15,
+    grip far above the start). Also not modelled: the finger joints giving way sideways while
+    the fingers are dragged over the table.
+  - Newton with 4 iterations / 8 line-search steps (FetchReach: 100 / 50; same trajectories).
 -->
 <mujoco model="fetch_reach_mjx">
   <compiler angle="radian" inertiafromgeom="false" fusestatic="true" autolimits="true"/>
@@ -36,28 +42,25 @@
       <default class="grey">
         <geom rgba="0.356 0.361 0.376 1"/>
       </default>
+      <!-- The only collision geoms on the robot (contype 1 vs the table plane's conaffinity
+           1). FetchReach's finger/table contact mixes to solimp 0.945 0.97 0.0055, solref
+           0.015 1 with 8 points; the time constant is halved for 2 points (see the header). -->
       <default class="fingertip">
         <geom type="sphere" size="0.007" contype="1" conaffinity="0" condim="3" margin="0.001"
               solimp="0.945 0.97 0.0055" solref="0.0075 1" friction="1 0.005 0.0001"
               rgba="0.356 0.361 0.376 1"/>
-      </default>
-      <!-- FetchReach's robot geoms: solref 0.01 1, solimp 0.99 0.99 0.01, margin 0.001. -->
-      <default class="selfcollision">
-        <geom type="capsule" contype="0" conaffinity="0" condim="3" margin="0.001"
-              solimp="0.99 0.99 0.01" solref="0.01 1"/>
       </default>
     </default>
   </default>
 
   <worldbody>
     <light directional="true" ambient="0.2 0.2 0.2" diffuse="0.8 0.8 0.8" pos="0 0 4" dir="0 0 -1"/>
-    <camera name="side" pos="2.6 1.9 1.2" xyaxes="-0.6 0.8 0 -0.25 -0.19 0.95"/>
-    <geom name="floor" type="plane" size="1.5 1.5 0.05" pos="0.8 0.75 0" rgba="0.2 0.2 0.2 1"
+    <geom name="floor0" type="plane" size="1.5 1.5 0.05" pos="0.8 0.75 0" rgba="0.2 0.2 0.2 1"
           contype="0" conaffinity="0"/>
-    <!-- Table0 of FetchReach: box centre (1.3, 0.75, 0.2), half sizes 0.25 0.35 0.2. Visual only. -->
-    <geom name="table_vis" type="box" size="0.25 0.35 0.2" pos="1.3 0.75 0.2"
+    <!-- FetchReach's table0 (top at z = 0.4, x 1.05..1.55, y 0.4..1.1), visual only. -->
+    <geom name="table0" type="box" size="0.25 0.35 0.2" pos="1.3 0.75 0.2"
           rgba="0.93 0.93 0.93 1" contype="0" conaffinity="0"/>
-    <!-- Collision stand-in for the table top; the only geom the fingertips can touch. -->
+    <!-- What the fingertips touch: the table top, as an (infinite) plane. -->
     <geom name="table_top" type="plane" size="0.25 0.35 0.01" pos="1.3 0.75 0.4"
           rgba="0.93 0.93 0.93 0" contype="0" conaffinity="1" condim="3"
           solimp="0.945 0.97 0.0055" solref="0.0075 1"/>
@@ -66,9 +69,10 @@
       <geom type="box" size="0.005 0.005 0.005" rgba="0 0.5 0 0.7" contype="0" conaffinity="0"/>
     </body>
 
-    <!-- base_link (fixed, baked at 0.2869 + 0.4049, 0.2641 + 0.48, 0): visual only. -->
-    <geom name="base_vis" class="grey" type="cylinder" size="0.28 0.18" pos="0.6918 0.7441 0.18"
-          contype="0" conaffinity="0"/>
+    <!-- base_link, fixed at (0.2869 + 0.4049, 0.2641 + 0.48, 0): its collision mesh's bounding
+         box, visual only. -->
+    <geom name="robot0:base_link" type="box" size="0.287 0.264 0.1795" pos="0.6918 0.7441 0.1795"
+          rgba="0.356 0.361 0.376 1" contype="0" conaffinity="0"/>
 
     <body childclass="fetch" name="robot0:torso_lift_link" pos="0.6049 0.7441 0.3774">
       <inertial diaginertia="0.3365 0.3354 0.0943" mass="10.7796" pos="-0.0013 -0.0009 0.2935"
@@ -80,10 +84,6 @@
         <inertial diaginertia="0.0185 0.0128 0.0095" mass="2.2556" pos="0.0321 0.0161 0.039"
                   quat="0.5148 0.5451 -0.453 0.4823"/>
         <geom class="grey" type="box" size="0.16 0.14 0.058" pos="0.036 0 0.055"/>
-        <!-- The head's front face (x = 0.195 here, 4 cm about z = 0.045), where FetchReach's head
-             meshes stop the raised upper arm. -->
-        <geom name="robot0:head_front" class="selfcollision" conaffinity="2"
-              fromto="0.165 -0.12 0.045 0.165 0.12 0.045" size="0.03" rgba="0.356 0.361 0.376 0.3"/>
         <body name="robot0:head_tilt_link" pos="0.1425 0 0.058">
           <inertial diaginertia="0.0063 0.0059 0.0014" mass="0.9087" pos="0.0081 0.0025 0.0113"
                     quat="0.6458 0.66 -0.274 0.2689"/>
@@ -105,8 +105,7 @@
             <inertial diaginertia="0.0047 0.0045 0.0019" mass="2.3311" pos="0.1165 0.0014 0"
                       quat="-0.0136 0.707 0.0136 0.707"/>
             <joint name="robot0:upperarm_roll_joint" axis="1 0 0" limited="false"/>
-            <geom name="robot0:upperarm" class="selfcollision" contype="2"
-                  fromto="0 0 0 0.133 0 0" size="0.052"/>
+            <geom fromto="0 0 0 0.133 0 0" size="0.052"/>
             <body name="robot0:elbow_flex_link" pos="0.133 0 0">
               <inertial diaginertia="0.0086 0.0084 0.002" mass="2.1299" pos="0.1279 0.0073 0"
                         quat="0.4332 0.4332 0.5589 0.5589"/>
@@ -131,7 +130,8 @@
                     <body name="robot0:gripper_link" pos="0.1664 0 0">
                       <inertial diaginertia="0.0024 0.0019 0.0013" mass="1.5175"
                                 pos="-0.09 -0.0001 -0.0017" quat="0 0.7071 0 0.7071"/>
-                      <geom class="grey" type="box" size="0.06 0.05 0.03" pos="-0.1 0 0"/>
+                      <!-- Palm: the gripper mesh's bounding box, visual only. -->
+                      <geom class="grey" type="box" size="0.061 0.063 0.04" pos="-0.093 0 0"/>
                       <!-- Fingers: FetchReach's boxes 0.0385 x 0.007 x 0.0135 (visual here); the
                            tip spheres sit at the box centre lines with their bottom flush with
                            the box bottom (local +x points down at the reset orientation). -->

@@ -1,0 +1,214 @@
+"""Fetch multi-goal reach: fidelity to gymnasium-robotics' FetchReach, reward/metrics, goals, types.
+
+Compiles one jitted step per N (2, 3, 4) through the shared `compiled_env` fixture; everything
+else is native MuJoCo or numpy.
+"""
+
+import importlib.util
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from envs_mjx import fetch
+
+NAMES = {n: f"fetch_reach_{n}goal" for n in (2, 3, 4)}
+TABLE_TOP = 0.4
+FIDELITY_TOL = 0.02
+"""m; MJX here vs native FetchReach over 50 uniform random steps (measured over 100 sequences:
+max 1.7 cm, median 0.8 mm; the larger ones touch the table; seeds 0-2 stay below 1 mm)."""
+
+
+def _load_script():
+  """scripts/fetch_reset_state.py as a module (it holds the gymnasium-robotics shim)."""
+  path = pathlib.Path(__file__).parents[1] / "scripts" / "fetch_reset_state.py"
+  spec = importlib.util.spec_from_file_location("fetch_reset_state", path)
+  module = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(module)
+  return module
+
+
+@pytest.fixture(scope="module")
+def gym_fetch():
+  """Native FetchReachDense-v4 (unwrapped)."""
+  pytest.importorskip("gymnasium_robotics")
+  return _load_script().make_fetch_reach()
+
+
+def _tree_types(tree):
+  return jax.tree.map(lambda a: (a.shape, a.dtype, a.weak_type), tree)
+
+
+def _rollout(jit_reset, jit_step, actions):
+  """MJX states after reset and after each action: list of len(actions) + 1 States."""
+  states = [jit_reset(jax.random.PRNGKey(0))]
+  for a in actions:
+    states.append(jit_step(states[-1], jnp.asarray(a, jnp.float32)))
+  return states
+
+
+def _gym_rollout(env, actions):
+  """FetchReach observations ['observation'] after reset and after each action, [T + 1, 10]."""
+  obs, _ = env.reset(seed=0)
+  out = [obs["observation"]]
+  for a in actions:
+    obs, *_ = env.step(np.asarray(a, np.float64))
+    out.append(obs["observation"])
+  return np.array(out)
+
+
+def test_reset_constants_match_native_setup():
+  r = fetch.compute_reset_state()
+  for key in ("qpos", "qvel", "mocap_pos", "mocap_quat", "grip_pos"):
+    np.testing.assert_allclose(r[key], getattr(fetch, f"RESET_{key.upper()}"), atol=1e-7,
+                               err_msg=f"{key}: rerun scripts/fetch_reset_state.py")
+
+
+def test_reset_matches_gymnasium(gym_fetch, compiled_env):
+  obs, _ = gym_fetch.reset(seed=0)
+  np.testing.assert_allclose(fetch.RESET_GRIP_POS, obs["observation"][:3], atol=5e-4)
+  arm = [gym_fetch.data.joint(n).qpos[0] for n in _load_script().ARM_JOINTS[1:]]
+  np.testing.assert_allclose(fetch.RESET_QPOS[1:], arm, atol=2e-3)
+  _, jit_reset, _ = compiled_env(NAMES[2])
+  s = jit_reset(jax.random.PRNGKey(3))
+  np.testing.assert_allclose(s.obs[:3], obs["observation"][:3], atol=5e-4)
+  np.testing.assert_allclose(s.obs[3:6], obs["observation"][5:8], atol=1e-4)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_grip_trajectory_matches_gymnasium(seed, gym_fetch, compiled_env):
+  """Same reset, same uniform random actions: grip within 2 cm of FetchReach's over 50 steps."""
+  actions = np.random.default_rng(seed).uniform(-1, 1, (fetch.EPISODE_LENGTH, 4))
+  ref = _gym_rollout(gym_fetch, actions)
+  _, jit_reset, jit_step = compiled_env(NAMES[2])
+  states = _rollout(jit_reset, jit_step, actions)
+  grip = np.array([s.obs[:3] for s in states])
+  dev = np.linalg.norm(grip - ref[:, :3], axis=-1)
+  print(f"seed {seed}: max grip deviation {1e3 * dev.max():.2f} mm (final {1e3 * dev[-1]:.2f})")
+  assert dev.max() < FIDELITY_TOL
+  # Observed grip velocity * dt: same meaning and scale as FetchReach's obs[5:8].
+  velp = np.array([s.obs[3:6] for s in states])
+  vdev = np.abs(velp - ref[:, 5:8]).max()
+  print(f"seed {seed}: max grip velocity * dt deviation {1e3 * vdev:.2f} mm")
+  assert vdev < 0.01
+
+
+def test_gripper_moves_like_fetch_reach(compiled_env):
+  """From rest a = +1 along x moves the grip ~2.9 cm in one step and ~0.3 m in ten."""
+  _, jit_reset, jit_step = compiled_env(NAMES[2])
+  states = _rollout(jit_reset, jit_step, [np.array([1.0, 0, 0, 0])] * 10)
+  x = np.array([s.obs[0] for s in states])
+  assert 0.02 < x[1] - x[0] < 0.04
+  assert 0.25 < x[-1] - x[0] < 0.35
+
+
+def test_table_contact_matches_gymnasium(gym_fetch, compiled_env):
+  """Pressed onto the table, then dragged along +x while pressing: the fingertip contacts stand
+  in for FetchReach's finger boxes (same resting height, same sliding)."""
+  actions = np.array([[0, 0, -1.0, 0]] * 12 + [[1.0, 0, -0.5, 0]] * 8)
+  ref = _gym_rollout(gym_fetch, actions)[:, :3]
+  _, jit_reset, jit_step = compiled_env(NAMES[2])
+  grip = np.array([s.obs[:3] for s in _rollout(jit_reset, jit_step, actions)])
+  assert ref[12, 2] < 0.42 and (ref[:, 2] > TABLE_TOP).all()  # FetchReach rests at z 0.4169
+  assert abs(grip[12, 2] - ref[12, 2]) < 0.002
+  dev = np.linalg.norm(grip - ref, axis=-1)
+  print(f"table contact: max grip deviation {1e3 * dev.max():.2f} mm")
+  assert dev.max() < 0.01  # sliding under friction drifts faster than free motion
+
+
+def test_action_clipping_and_ignored_gripper(compiled_env):
+  _, jit_reset, jit_step = compiled_env(NAMES[2])
+  s0 = jit_reset(jax.random.PRNGKey(0))
+  a = jnp.array([0.3, -0.7, 0.5, 0.0])
+  ref = jit_step(s0, a)
+  for other in (a.at[3].set(1.0), a.at[3].set(-1.0), a * jnp.array([1, 1, 1, 0]) + jnp.array(
+      [0, 0, 0, 5.0])):
+    np.testing.assert_array_equal(jit_step(s0, other).obs, ref.obs)
+  big = jit_step(s0, jnp.array([3.0, -2.0, 7.0, 0.0]))
+  np.testing.assert_array_equal(big.obs, jit_step(s0, jnp.array([1.0, -1.0, 1.0, 0.0])).obs)
+
+
+def _check_reward_and_metrics(env, state):
+  goals = np.asarray(env.goals)
+  grip = np.asarray(state.info["grip_pos"])
+  np.testing.assert_array_equal(state.info["goals"], goals)
+  np.testing.assert_allclose(state.obs[:3], grip)
+  dists = np.linalg.norm(goals - grip, axis=-1)
+  np.testing.assert_allclose(state.reward, -dists.min(), rtol=1e-5, atol=1e-6)
+  np.testing.assert_allclose(state.metrics["distance"], dists.min(), rtol=1e-5, atol=1e-6)
+  nearest = int(state.metrics["nearest_goal"])
+  assert state.metrics["nearest_goal"] == nearest and dists[nearest] <= dists.min() + 1e-6
+  assert state.metrics["success"] == float(dists.min() < fetch.DISTANCE_THRESHOLD)
+  assert state.done == 0.0
+  n = env.n_goals
+  np.testing.assert_allclose(state.obs[6 : 6 + 3 * n], goals.ravel())
+  np.testing.assert_allclose(state.obs[6 + 3 * n :], (goals - grip).ravel(), atol=1e-6)
+
+
+def test_reward_and_metrics_along_a_rollout(compiled_env):
+  env, jit_reset, jit_step = compiled_env(NAMES[2])
+  actions = np.random.default_rng(7).uniform(-0.3, 0.3, (25, 4))
+  actions[:5, 1] = 1.0  # through goal 0 (+y), then over towards goal 1 (-y)
+  actions[5:, 1] = -1.0
+  states = _rollout(jit_reset, jit_step, actions)
+  for s in states:
+    _check_reward_and_metrics(env, s)
+  assert {float(s.metrics["nearest_goal"]) for s in states} == {0.0, 1.0}
+  assert any(s.metrics["success"] == 1.0 for s in states)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_goal_layout(n):
+  goals = fetch.goal_layout(n)
+  start = fetch.RESET_GRIP_POS
+  assert goals.shape == (n, 3)
+  np.testing.assert_allclose(np.linalg.norm(goals - start, axis=-1), 0.15, atol=1e-9)
+  pairwise = np.linalg.norm(goals[:, None] - goals[None], axis=-1)[np.triu_indices(n, 1)]
+  assert pairwise.min() > 0.2  # >> 2 x the 0.05 success radius: no state succeeds at two goals
+  assert (goals[:, 2] > TABLE_TOP + 0.1).all()
+  assert (np.abs(goals - start) <= 0.15 + 1e-9).all()  # inside FetchReach's goal sampling box
+  np.testing.assert_allclose(goals[0], start + [0, 0.15, 0], atol=1e-9)  # goal 0 at +y
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_greedy_controller_reaches_every_goal(n, compiled_env):
+  """a = clip(10 (goal - grip)) reaches each goal (success, right nearest_goal) within 50 steps."""
+  env, jit_reset, jit_step = compiled_env(NAMES[n])
+  for k, goal in enumerate(env.goals):
+    s = jit_reset(jax.random.PRNGKey(0))
+    steps = 0
+    while s.metrics["success"] == 0.0 and steps < fetch.EPISODE_LENGTH:
+      a = np.clip(10 * (goal - np.asarray(s.info["grip_pos"])), -1, 1)
+      s = jit_step(s, jnp.asarray(np.append(a, 0.0), jnp.float32))
+      steps += 1
+    assert s.metrics["success"] == 1.0, f"goal {k} not reached"
+    assert s.metrics["nearest_goal"] == k
+    _check_reward_and_metrics(env, s)
+    print(f"N={n} goal {k} reached after {steps} steps")
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_reset_and_step_types(n, compiled_env):
+  """Identical pytree structure, shapes, dtypes and weak types (no recompiles in a scan)."""
+  env, jit_reset, jit_step = compiled_env(NAMES[n])
+  assert env.episode_length == fetch.EPISODE_LENGTH == 50
+  assert env.action_size == 4
+  np.testing.assert_allclose(env.dt, 0.04, rtol=1e-6)
+  s0 = jit_reset(jax.random.PRNGKey(0))
+  s = s0
+  for a in np.random.default_rng(n).uniform(-1, 1, (5, 4)):
+    s = jit_step(s, jnp.asarray(a, jnp.float32))
+  assert jax.tree.structure(s0) == jax.tree.structure(s)
+  assert _tree_types(s0) == _tree_types(s)
+  assert set(s0.metrics) == set(s.metrics) == {"distance", "nearest_goal", "success"}
+  assert set(s0.info) == set(s.info) == {"grip_pos", "goals"}
+  assert s0.obs.shape == (6 + 6 * n,) and s0.obs.dtype == jnp.float32
+  assert s0.info["goals"].shape == (n, 3) and s0.info["grip_pos"].shape == (3,)
+  for leaf in jax.tree.leaves((s.obs, s.reward, s.metrics, s.info, s.pipeline_state.qpos,
+                               s.pipeline_state.qvel)):
+    assert np.isfinite(np.asarray(leaf)).all()
+  # A different rng gives the same reset (FetchReach's robot start is deterministic).
+  np.testing.assert_array_equal(jit_reset(jax.random.PRNGKey(5)).obs, s0.obs)
+  _check_reward_and_metrics(env, s)
