@@ -2,12 +2,13 @@
 
     import inforl_jax
     cfg = inforl_jax.config_for("ant_direction", total_steps=1_000_000)
-    summary = inforl_jax.train(cfg)                 # host loop: logs, checkpoints, eval
+    summary = inforl_jax.train(cfg)                 # host loop: logs, checkpoints, evaluation
     train_fn = inforl_jax.make_train(cfg)           # pure: jax.jit(train_fn)(key)
 """
 
 import envs_mjx  # noqa: F401  (sets the CPU XLA flags before jax starts)
 from inforl_jax.config import Config, ConfigError, preset
+from inforl_jax.evaluate import evaluate_run
 from inforl_jax.training import load, make_learner, make_train, select_device, train
 from inforl_jax.update import Hyper, TrainState
 
@@ -21,5 +22,6 @@ def config_for(env: str, device: str = "auto", **overrides) -> Config:
   return Config(env=env, **{**preset(env, device), **overrides})
 
 
-__all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "load", "make_learner",
+__all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "evaluate_run", "load",
+           "make_learner",
            "make_train", "preset", "select_device", "train"]

@@ -94,8 +94,9 @@ class Config:
   """Iterations per jitted chunk; one log line (and metrics.jsonl row) per chunk."""
   checkpoint_every: int = 50
   """Iterations between checkpoints (a final one is always written)."""
-  eval_episodes: int = 16
-  """Deterministic evaluation episodes at the end of training (codes on an even grid); 0 = none."""
+  eval_episodes: int = 0
+  """Episodes per code in the evaluation that ends training (`inforl_jax.evaluate`): 0 = its
+  default (10 per swept code, 100 per category), -1 = no evaluation."""
   out: str = "runs"
   """Parent directory of run directories (`<out>/<env>-<timestamp>`)."""
   run_name: str = ""
@@ -164,8 +165,8 @@ class Config:
       raise ConfigError("discounting must be in (0, 1] and gae_lambda in [0, 1]")
     if self.device not in ("auto", "gpu", "cpu"):
       raise ConfigError(f"device must be auto, gpu or cpu, got {self.device!r}")
-    if self.eval_episodes < 0:
-      raise ConfigError(f"eval_episodes must be >= 0, got {self.eval_episodes}")
+    if self.eval_episodes < -1:
+      raise ConfigError(f"eval_episodes must be >= -1 (-1 = no evaluation), got {self.eval_episodes}")
 
 
 # Per-env hyperparameters. GPU presets start from Brax's published PPO settings for the same

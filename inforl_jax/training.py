@@ -87,7 +87,8 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
   """Trains, writing a run directory; returns a summary dict (run_dir, final metrics, eval).
 
   Run directory: `config.json`, `metrics.jsonl` (one row per chunk of `log_every`
-  iterations), `tb/` (TensorBoard), `checkpoints/<iteration>/`, `eval.json`.
+  iterations), `tb/` (TensorBoard), `checkpoints/<iteration>/`, and `eval/` (figures and
+  `evaluation.json` from `inforl_jax.evaluate`, unless `evaluate=False` or eval_episodes < 0).
   `resume=RUN_DIR` continues that run from its last checkpoint with its saved config.
   """
   if resume is not None:
@@ -114,7 +115,7 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
       json.dump(config_to_json(config), f, indent=2)
 
   key = jax.random.PRNGKey(config.seed)
-  key_init, key_loop, key_env, key_eval = jax.random.split(key, 4)
+  key_init, key_loop, key_env = jax.random.split(key, 3)
   hyper = Hyper.from_config(config)
   chunk = min(config.log_every, config.num_iterations)
   num_chunks = -(-config.num_iterations // chunk)
@@ -162,24 +163,21 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     mngr.close()
 
   summary = {"run_dir": run_dir, "final": last_row}
-  if evaluate and config.eval_episodes > 0:
-    from inforl_jax.policy import evaluate_codes
-    ev = evaluate_codes(learner, ts, key_eval, config.eval_episodes)
-    with open(os.path.join(run_dir, "eval.json"), "w") as f:
-      json.dump(ev, f, indent=2)
-    summary["eval"] = ev
-    if not quiet:
-      print(f"eval over {config.eval_episodes} deterministic episodes: return "
-            f"{ev['mean_return']:.1f}, posterior accuracy {ev['posterior_accuracy']:.3f}",
-            flush=True)
+  if evaluate and config.eval_episodes >= 0:
+    from inforl_jax.evaluate import evaluate_run
+    summary["evaluation"] = evaluate_run(run_dir, learner=learner, ts=ts, quiet=quiet,
+                                         episodes=config.eval_episodes or None)
   return summary
 
 
 def load(run_dir: str) -> tuple[Learner, TrainState]:
-  """The learner and the last checkpointed state of a run directory (env batch fresh)."""
+  """The learner and the last checkpointed state of a run directory.
+
+  The restore template is abstract (`jax.eval_shape`), so nothing is compiled and no env batch
+  is reset (a 4096-env GPU run would otherwise reset 4096 MJX envs): `ts.env_state` is left as
+  shapes only. Use `learner.env.reset` for a live batch."""
   with open(os.path.join(run_dir, "config.json")) as f:
     config = config_from_json(json.load(f))
   learner = make_learner(config)
-  ts = jax.jit(learner.init)(jax.random.PRNGKey(config.seed))
-  ts = checkpoint.restore(os.path.join(run_dir, "checkpoints"), ts)
-  return learner, ts
+  template = jax.eval_shape(learner.init, jax.random.PRNGKey(config.seed))
+  return learner, checkpoint.restore(os.path.join(run_dir, "checkpoints"), template)

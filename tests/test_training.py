@@ -82,7 +82,9 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
   assert all(np.isfinite(r["policy_loss"]) for r in rows)
   assert os.listdir(run / "tb")
   assert checkpoint.latest_step(str(run / "checkpoints")) == 3
-  assert len(json.loads((run / "eval.json").read_text())["returns"]) == 4
+  ev = json.loads((run / "eval" / "evaluation.json").read_text())
+  assert ev["settings"]["episodes_per_code"] == 4 and ev["run"]["iteration"] == 3
+  assert s["evaluation"]["summary"] == ev["summary"]
 
   # interrupt after iteration 2: drop the last checkpoint, resume redoes iteration 3
   import shutil
@@ -100,7 +102,7 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
 
 
 def test_corrupt_checkpoint_gives_clear_error(tmp_path):
-  cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4, eval_episodes=0)
+  cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4, eval_episodes=-1)
   inforl_jax.train(cfg, quiet=True)
   ckpt = tmp_path / "r" / "checkpoints" / "1"
   for root, _, files in os.walk(ckpt):
