@@ -23,5 +23,4 @@ def config_for(env: str, device: str = "auto", **overrides) -> Config:
 
 
 __all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "evaluate_run", "load",
-           "make_learner",
-           "make_train", "preset", "select_device", "train"]
+           "make_learner", "make_train", "preset", "select_device", "train"]

@@ -66,6 +66,16 @@ def _all_finite(x: jax.Array) -> jax.Array:
   return jnp.all(jnp.isfinite(x.reshape(x.shape[0], -1)), axis=-1)
 
 
+def physics_finite(state: State) -> jax.Array:
+  """`[B]` True where a batched state's obs, reward and generalized positions/velocities are all
+  finite (the NaN guard shared by training and evaluation)."""
+  ok = _all_finite(state.obs) & jnp.isfinite(state.reward)
+  for field in ("q", "qd"):
+    if hasattr(state.pipeline_state, field):
+      ok = ok & _all_finite(getattr(state.pipeline_state, field))
+  return ok
+
+
 class TrainingEnv:
   """A batch of `num_envs` copies of `env` with codes from `prior`."""
 
@@ -101,11 +111,7 @@ class TrainingEnv:
     inner = state.replace(info={k: v for k, v in state.info.items() if k not in WRAPPER_KEYS})
     nxt = strong_types(jax.vmap(self.env.step)(inner, action))
 
-    ok = _all_finite(nxt.obs) & jnp.isfinite(nxt.reward)
-    ps = nxt.pipeline_state
-    for field in ("q", "qd"):
-      if hasattr(ps, field):
-        ok = ok & _all_finite(getattr(ps, field))
+    ok = physics_finite(nxt)
     bad = (~ok).astype(jnp.float32)
     reward = jnp.where(ok, nxt.reward, 0.0)
     metrics = jax.tree.map(lambda m: jnp.where(ok, m, 0.0), nxt.metrics)

@@ -88,6 +88,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from inforl_jax import eval_metrics as em
+from inforl_jax.envs import physics_finite
 from inforl_jax.normalization import normalize
 from inforl_jax.update import Learner, TrainState
 
@@ -248,10 +249,8 @@ def rollout(learner: Learner, ts: TrainState, codes: jax.Array, key: jax.Array,
     obs_n = normalize(ts.obs_stats, state.obs, norm)
     post = learner.networks.posterior_fn(ts.posterior_params, obs_n, action)
     nxt = jax.vmap(env.step)(state, action)
-    finite = jnp.all(jnp.isfinite(nxt.obs), axis=-1) & jnp.isfinite(nxt.reward)
+    finite = physics_finite(nxt)
     q = getattr(nxt.pipeline_state, "q", None)
-    if q is not None:
-      finite = finite & jnp.all(jnp.isfinite(q), axis=-1)
     counted = alive * finite
     out = {"reward": counted * nxt.reward, "alive": counted,
            "posterior_accuracy": counted * prior.posterior_accuracy(post, code),
