@@ -11,57 +11,18 @@ the device (GPU: paper scale; CPU: a reduced preset that finishes in about 15 mi
 from __future__ import annotations
 
 import argparse
-import ast
-import dataclasses
-import inspect
 import os
 import sys
 
 
-def _field_docs() -> dict[str, str]:
-  """Attribute docstrings of Config's fields, read from its source (they are not kept at
-  runtime)."""
-  from inforl_jax import config as config_mod
-  tree = ast.parse(inspect.getsource(config_mod.Config))
-  docs, body = {}, tree.body[0].body
-  for node, nxt in zip(body, body[1:], strict=False):
-    if (isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr)
-        and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)):
-      docs[node.target.id] = " ".join(nxt.value.value.split())
-  return docs
-
-
-def _parse_bool(s: str) -> bool:
-  if s.lower() in ("1", "true", "yes", "on"):
-    return True
-  if s.lower() in ("0", "false", "no", "off"):
-    return False
-  raise argparse.ArgumentTypeError(f"expected true/false, got {s!r}")
-
-
 def build_parser():
-  from inforl_jax.config import Config
+  from inforl_jax.cli import add_config_args
   p = argparse.ArgumentParser(description="Train InfoRL (PPO + latent code + posterior reward) "
-                              "on an MJX env.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-  docs = _field_docs()
-  for f in dataclasses.fields(Config):
-    flag = "--" + f.name.replace("_", "-")
-    kw: dict = {"default": None, "dest": f.name, "help": docs.get(f.name, "") + f" (default: {f.default})"}
-    if f.type in ("bool", bool):
-      kw["type"] = _parse_bool
-      kw["metavar"] = "BOOL"
-    elif f.type.startswith("tuple"):
-      kw["type"] = int
-      kw["nargs"] = "+"
-    else:
-      kw["type"] = {"int": int, "float": float, "str": str}[f.type]
-    if f.name == "latent":
-      kw["choices"] = ["auto", "continuous", "categorical"]
-    if f.name == "device":
-      kw["choices"] = ["auto", "gpu", "cpu"]
-    p.add_argument(flag, **{k: v for k, v in kw.items() if k != "help"}, help=kw["help"].replace("%", "%%"))
+                              "on an MJX env.")
+  add_config_args(p)
   p.add_argument("--resume", metavar="RUN_DIR", default=None,
-                 help="continue RUN_DIR from its last checkpoint (its config.json is used)")
+                 help="continue RUN_DIR from its last checkpoint (its config.json is used; "
+                 "only --num-devices may change, e.g. to resume on fewer GPUs)")
   p.add_argument("--no-eval", action="store_true", help="skip the evaluation at the end")
   p.add_argument("--quiet", action="store_true", help="no progress lines")
   return p
@@ -73,29 +34,20 @@ def main(argv=None) -> int:
   if args.device == "cpu":
     os.environ["JAX_PLATFORMS"] = "cpu"  # must precede jax's backend start
 
-  import jax
 
   import inforl_jax
+  inforl_jax.initialize_distributed()  # a multi-host job, if the environment describes one
   from inforl_jax.checkpoint import CheckpointError
   from inforl_jax.config import ConfigError
   from inforl_jax.logger import err
 
   try:
     if args.resume:
-      inforl_jax.train(resume=args.resume, quiet=args.quiet, evaluate=not args.no_eval)
+      inforl_jax.train(resume=args.resume, quiet=args.quiet, evaluate=not args.no_eval,
+                       num_devices=args.num_devices)
       return 0
-    user = {f.name: (tuple(getattr(args, f.name)) if isinstance(getattr(args, f.name), list)
-                     else getattr(args, f.name))
-            for f in dataclasses.fields(inforl_jax.Config) if getattr(args, f.name) is not None}
-    env = user.pop("env", inforl_jax.Config.env)
-    backend = inforl_jax.select_device(user.get("device", "auto"))
-    cfg = inforl_jax.config_for(env, backend, **user).resolved()
-    if backend == "cpu":
-      print(f"no GPU: using the reduced CPU preset for {env} ({cfg.num_envs} envs, "
-            f"{cfg.total_steps:,} steps; pass --num-envs/--total-steps to change it)", flush=True)
-    else:
-      print(f"device: {jax.devices()[0].device_kind}; {env}, {cfg.num_envs} envs, "
-            f"{cfg.total_steps:,} steps", flush=True)
+    from inforl_jax.cli import config_from_args
+    cfg = config_from_args(args)
     inforl_jax.train(cfg, quiet=args.quiet, evaluate=not args.no_eval)
   except (ConfigError, CheckpointError) as e:
     err(str(e))

@@ -176,6 +176,10 @@ def run_one(env_name: str, num_envs: int, args) -> dict:
       row[phase] = bench_ours(cfg.replace(posterior_weight=0.0), args.iterations, args.repeats)
     else:
       row[phase] = bench_ours(cfg, args.iterations, args.repeats)
+    r = row[phase]
+    print(f"[{env_name} x{num_envs}] {phase}: {r.get('env_steps_per_s', float('nan')):,.0f} "
+          f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
+          + (f", {r['error']}" if "error" in r else ""), flush=True)
   sps = {p: row[p].get("env_steps_per_s") for p in phases}
   if sps.get("ours") and sps.get("brax"):
     row["ours_over_brax"] = sps["ours"] / sps["brax"]

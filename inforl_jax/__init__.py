@@ -4,11 +4,14 @@
     cfg = inforl_jax.config_for("ant_direction", total_steps=1_000_000)
     summary = inforl_jax.train(cfg)                 # host loop: logs, checkpoints, evaluation
     train_fn = inforl_jax.make_train(cfg)           # pure: jax.jit(train_fn)(key)
+    rows = inforl_jax.sweep(cfg, seeds=range(4), posterior_weight=[0.0, 1.0])  # one program
 """
 
 import envs_mjx  # noqa: F401  (sets the CPU XLA flags before jax starts)
 from inforl_jax.config import Config, ConfigError, preset
 from inforl_jax.evaluate import evaluate_run
+from inforl_jax.parallel import initialize_distributed
+from inforl_jax.sweep import sweep
 from inforl_jax.training import load, make_learner, make_train, select_device, train
 from inforl_jax.update import Hyper, TrainState
 
@@ -22,5 +25,6 @@ def config_for(env: str, device: str = "auto", **overrides) -> Config:
   return Config(env=env, **{**preset(env, device), **overrides})
 
 
-__all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "evaluate_run", "load",
-           "make_learner", "make_train", "preset", "select_device", "train"]
+__all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "evaluate_run",
+           "initialize_distributed", "load",
+           "make_learner", "make_train", "preset", "select_device", "sweep", "train"]

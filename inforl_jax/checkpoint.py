@@ -45,13 +45,18 @@ def latest_step(ckpt_dir: str) -> int | None:
   return manager(ckpt_dir).latest_step()
 
 
-def restore(ckpt_dir: str, template: TrainState, step: int | None = None) -> TrainState:
-  """Fills `template` (a freshly initialised state of the same config) from the checkpoint."""
+def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
+            sharding: jax.sharding.Sharding | None = None) -> TrainState:
+  """Fills `template` (a state of the same config, concrete or `jax.eval_shape`) from the
+  checkpoint. Arrays are placed with `sharding` (default: this process's first device), not
+  with the layout they were saved from, so a checkpoint restores on any device count."""
   step = latest_step(ckpt_dir) if step is None else step
   if step is None:
     raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "
                           "(start a new run without --resume)")
-  abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _learner_part(template))
+  sharding = sharding or jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
+  abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=sharding),
+                          _learner_part(template))
   try:
     got = manager(ckpt_dir).restore(step, args=ocp.args.StandardRestore(abstract))
   except Exception as e:  # orbax raises many types for truncated/garbled files

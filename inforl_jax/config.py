@@ -103,6 +103,9 @@ class Config:
   """Run directory name inside `out`; empty = `<env>-<timestamp>`."""
   device: str = "auto"
   """`auto` (GPU if present), `gpu` (fail if none) or `cpu`."""
+  num_devices: int = 0
+  """Devices to split the env batch over (data parallel): 0 = all that jax sees (every host's,
+  in a multi-host job), 1 = pin one device. num_envs and batch_size must divide by it."""
 
   # ---------------------------------------------------------------------------------------
   def replace(self, **kw: Any) -> Config:
@@ -165,6 +168,8 @@ class Config:
       raise ConfigError("discounting must be in (0, 1] and gae_lambda in [0, 1]")
     if self.device not in ("auto", "gpu", "cpu"):
       raise ConfigError(f"device must be auto, gpu or cpu, got {self.device!r}")
+    if self.num_devices < 0:
+      raise ConfigError(f"num_devices must be >= 0 (0 = all devices), got {self.num_devices}")
     if self.eval_episodes < -1:
       raise ConfigError(f"eval_episodes must be >= -1 (-1 = no evaluation), got {self.eval_episodes}")
 

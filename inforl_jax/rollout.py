@@ -42,16 +42,18 @@ class Transition:
 ActFn = Callable[[jax.Array, jax.Array, jax.Array], tuple[jax.Array, jax.Array, jax.Array]]
 
 
-def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array,
-           length: int) -> tuple[State, Transition]:
+def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array, length: int,
+           split: Callable = lambda tree: tree) -> tuple[State, Transition]:
   """Steps all envs `length` times with `act`; returns the final state and `[T, B]` data.
 
-  The reset pool is drawn once at the start of the unroll (see `envs.py`).
+  The reset pool is drawn once at the start of the unroll (see `envs.py`). `split` marks the
+  env axis of a `[B, ...]` pytree as sharded over devices (identity on one device).
   """
   key_pool, key_steps = jax.random.split(key)
-  pool = env.fresh_states(key_pool, state.obs.shape[0])
+  pool = split(env.fresh_states(key_pool, state.obs.shape[0]))
 
   def one_step(state: State, key_t: jax.Array):
+    state = split(state)
     key_act, key_reset = jax.random.split(key_t)
     code = state.info["code"]
     raw_action, action, log_prob = act(key_act, state.obs, code)

@@ -12,7 +12,7 @@ import time
 import jax
 
 import envs_mjx
-from inforl_jax import checkpoint
+from inforl_jax import checkpoint, parallel
 from inforl_jax.config import Config, ConfigError
 from inforl_jax.envs import TrainingEnv
 from inforl_jax.latent import make_prior
@@ -21,15 +21,18 @@ from inforl_jax.networks import make_networks
 from inforl_jax.update import Hyper, Learner, TrainState
 
 
-def make_learner(config: Config) -> Learner:
-  """Builds env, prior and networks for a (resolved) config."""
+def make_learner(config: Config, data_parallel: bool = True) -> Learner:
+  """Builds env, prior and networks for a (resolved) config, and the data-parallel layout over
+  `config.num_devices` devices (`data_parallel=False`: none, e.g. to evaluate or load)."""
   config = config.resolved()
   env = envs_mjx.make(config.env)
   prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min)
   tenv = TrainingEnv(env, prior, config.episode_length)
   networks = make_networks(tenv.obs_size, tenv.action_size, prior.size, prior.posterior_size,
                            config.policy_hidden, config.value_hidden, config.posterior_hidden)
-  return Learner(config, tenv, networks, prior)
+  par = (parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)
+         if data_parallel else None)
+  return Learner(config, tenv, networks, prior, par)
 
 
 def make_train(config: Config):
@@ -83,13 +86,15 @@ def _new_run_dir(config: Config) -> str:
 
 
 def train(config: Config | None = None, *, resume: str | None = None, quiet: bool = False,
-          evaluate: bool = True) -> dict:
+          evaluate: bool = True, num_devices: int | None = None) -> dict:
   """Trains, writing a run directory; returns a summary dict (run_dir, final metrics, eval).
 
   Run directory: `config.json`, `metrics.jsonl` (one row per chunk of `log_every`
   iterations), `tb/` (TensorBoard), `checkpoints/<iteration>/`, and `eval/` (figures and
   `evaluation.json` from `inforl_jax.evaluate`, unless `evaluate=False` or eval_episodes < 0).
-  `resume=RUN_DIR` continues that run from its last checkpoint with its saved config.
+  `resume=RUN_DIR` continues that run from its last checkpoint with its saved config, except
+  `num_devices` if given (a checkpoint restores on any device count). With several devices the
+  env batch is split over them (see `parallel.py`).
   """
   if resume is not None:
     cfg_path = os.path.join(resume, "config.json")
@@ -100,6 +105,9 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
                                        f"{resume}/checkpoints; nothing to resume from")
     with open(cfg_path) as f:
       config = config_from_json(json.load(f))
+    if num_devices is not None and num_devices != config.num_devices:
+      config = config.replace(num_devices=num_devices)
+      write_config(resume, config)
     run_dir = resume
   else:
     config = (config or Config()).resolved()
@@ -109,65 +117,119 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
   # Everything that can fail on bad input has run; only now touch the disk.
   learner = make_learner(config)
   config = learner.config
-  os.makedirs(run_dir, exist_ok=True)
   if resume is None:
-    with open(os.path.join(run_dir, "config.json"), "w") as f:
-      json.dump(config_to_json(config), f, indent=2)
+    write_config(run_dir, config)
 
-  key = jax.random.PRNGKey(config.seed)
-  key_init, key_loop, key_env = jax.random.split(key, 3)
-  hyper = Hyper.from_config(config)
-  chunk = min(config.log_every, config.num_iterations)
-  num_chunks = -(-config.num_iterations // chunk)
-  total_iters = num_chunks * chunk
-  total_steps = total_iters * config.steps_per_iteration
-
+  key_init, key_loop, key_env = run_keys(config.seed)
+  par = learner.parallel
+  shardings = None if par is None else par.state_shardings(
+      jax.eval_shape(learner.init, key_init))
   t_compile = time.time()
-  ts = jax.jit(learner.init)(key_init)
-  mngr = checkpoint.manager(os.path.join(run_dir, "checkpoints"))
+  ts = jax.jit(learner.init, **({} if par is None else {"out_shardings": shardings}))(key_init)
   if resume is not None:
-    ts = checkpoint.restore(os.path.join(run_dir, "checkpoints"), ts)
+    ts = checkpoint.restore(os.path.join(run_dir, "checkpoints"), ts,
+                            sharding=None if par is None else par.replicated)
     start = int(ts.iteration)
-    ts = ts.replace(env_state=jax.jit(learner.env.reset, static_argnums=1)(
-        jax.random.fold_in(key_env, start), config.num_envs))
+    reset = jax.jit(learner.env.reset, static_argnums=1,
+                    **({} if par is None else {"out_shardings": shardings.env_state}))
+    ts = ts.replace(env_state=reset(jax.random.fold_in(key_env, start), config.num_envs))
     if not quiet:
       print(f"resumed {run_dir} at iteration {start}", flush=True)
-  run_chunk = jax.jit(lambda ts, k: learner.run(ts, k, hyper, chunk), donate_argnums=0)
-
-  log = RunLogger(run_dir, quiet=quiet)
-  last_row: dict = {}
-  last_ckpt = int(ts.iteration)
   if not quiet:
-    print(f"run dir {run_dir}; {total_iters} iterations of {config.steps_per_iteration:,} steps; "
-          f"compiling the training step...", flush=True)
-  try:
-    while int(ts.iteration) < total_iters:
-      t0 = time.time()
-      ts, metrics = run_chunk(ts, key_loop)
-      metrics = jax.device_get(metrics)
-      it = int(ts.iteration)
-      dt = time.time() - t0
-      first = last_row == {}
-      if first and not quiet:
-        print(f"compiled and ran the first chunk in {time.time() - t_compile:.1f}s", flush=True)
-      last_row = chunk_row(metrics, it, it * config.steps_per_iteration,
-                           chunk * config.steps_per_iteration / dt)
-      if first:
-        last_row["includes_compile"] = True
-      log.log(last_row, total_steps)
-      if it - last_ckpt >= config.checkpoint_every or it >= total_iters:
-        checkpoint.save(mngr, ts)
-        last_ckpt = it
-  finally:
-    log.close()
-    mngr.close()
+    where = "" if par is None else f", env batch split over {par.num_devices} devices"
+    print(f"run dir {run_dir}; {_total_iterations(config)} iterations of "
+          f"{config.steps_per_iteration:,} steps{where}; compiling the training step...",
+          flush=True)
+  placement = {} if par is None else {"in_shardings": (shardings, par.replicated),
+                                       "out_shardings": (shardings, par.replicated)}
+  run_chunk = jax.jit(lambda ts, k: learner.run(ts, k, Hyper.from_config(config),
+                                                _chunk(config)),
+                      donate_argnums=0, **placement)
+  ts, rows = host_loop(learner.config, lambda ts: run_chunk(ts, key_loop), ts, [run_dir],
+                       batched=False, quiet=quiet, t_compile=t_compile)
 
-  summary = {"run_dir": run_dir, "final": last_row}
+  summary = {"run_dir": run_dir, "final": rows[0]}
   if evaluate and config.eval_episodes >= 0:
     from inforl_jax.evaluate import evaluate_run
     summary["evaluation"] = evaluate_run(run_dir, learner=learner, ts=ts, quiet=quiet,
                                          episodes=config.eval_episodes or None)
   return summary
+
+
+def run_keys(seed: int) -> tuple[jax.Array, jax.Array, jax.Array]:
+  """(init, loop, env-reset-on-resume) keys of a run; sweeps derive theirs the same way, so a
+  grid point equals the separate run with its seed."""
+  key_init, key_loop, key_env = jax.random.split(jax.random.PRNGKey(seed), 3)
+  return key_init, key_loop, key_env
+
+
+def write_config(run_dir: str, config: Config) -> None:
+  if parallel.is_main_process():
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, "config.json"), "w") as f:
+      json.dump(config_to_json(config), f, indent=2)
+
+
+def _chunk(config: Config) -> int:
+  return min(config.log_every, config.num_iterations)
+
+
+def _total_iterations(config: Config) -> int:
+  chunk = _chunk(config)
+  return -(-config.num_iterations // chunk) * chunk
+
+
+def _point(tree, g: int | None):
+  return tree if g is None else jax.tree.map(lambda x: x[g], tree)
+
+
+def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batched: bool,
+              quiet: bool, t_compile: float, progress=None) -> tuple[TrainState, list[dict]]:
+  """Runs `ts, metrics = step(ts)` chunk by chunk to the end of the budget, writing for each
+  run directory (one per grid point when `batched`; extra leading entries of a padded grid
+  have no directory) its metrics.jsonl/TensorBoard rows and checkpoints. Returns the final
+  state and each point's last row."""
+  chunk = _chunk(config)
+  total_iters = _total_iterations(config)
+  total_steps = total_iters * config.steps_per_iteration
+  main = parallel.is_main_process()
+  logs = [RunLogger(d, quiet=quiet or batched) if main else None for d in run_dirs]
+  mngrs = [checkpoint.manager(os.path.join(d, "checkpoints")) for d in run_dirs]
+  last = [{} for _ in run_dirs]
+  iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731
+  last_ckpt = iteration(ts)
+  try:
+    while iteration(ts) < total_iters:
+      t0 = time.time()
+      ts, metrics = step(ts)
+      metrics = jax.device_get(metrics)
+      it = iteration(ts)
+      dt = time.time() - t0
+      first = last[0] == {}
+      if first and not quiet:
+        print(f"compiled and ran the first chunk in {time.time() - t_compile:.1f}s", flush=True)
+      save = it - last_ckpt >= config.checkpoint_every or it >= total_iters
+      for g in range(len(run_dirs)):
+        row = chunk_row(_point(metrics, g if batched else None), it,
+                        it * config.steps_per_iteration, chunk * config.steps_per_iteration / dt)
+        if first:
+          row["includes_compile"] = True
+        if logs[g] is not None:
+          logs[g].log(row, total_steps)
+        last[g] = row
+        if save:
+          checkpoint.save(mngrs[g], _point(ts.replace(env_state=()), g if batched else None))
+      if save:
+        last_ckpt = it
+      if progress is not None:
+        progress(last, total_steps, dt)
+  finally:
+    for log in logs:
+      if log is not None:
+        log.close()
+    for m in mngrs:
+      m.close()
+  return ts, last
 
 
 def load(run_dir: str) -> tuple[Learner, TrainState]:
@@ -178,6 +240,6 @@ def load(run_dir: str) -> tuple[Learner, TrainState]:
   shapes only. Use `learner.env.reset` for a live batch."""
   with open(os.path.join(run_dir, "config.json")) as f:
     config = config_from_json(json.load(f))
-  learner = make_learner(config)
+  learner = make_learner(config, data_parallel=False)
   template = jax.eval_shape(learner.init, jax.random.PRNGKey(config.seed))
   return learner, checkpoint.restore(os.path.join(run_dir, "checkpoints"), template)

@@ -22,6 +22,7 @@ from inforl_jax.config import Config
 from inforl_jax.envs import TrainingEnv
 from inforl_jax.latent import LatentPrior
 from inforl_jax.normalization import RunningStats, init_stats, normalize, update_stats
+from inforl_jax.parallel import DataParallel
 from inforl_jax.rollout import Transition, finished_episode_stats, unroll
 
 
@@ -66,12 +67,17 @@ class Learner:
   """Everything static about a run: env, prior, networks, optimizer, config."""
 
   def __init__(self, config: Config, env: TrainingEnv, networks: nets.Networks,
-               prior: LatentPrior):
+               prior: LatentPrior, parallel: DataParallel | None = None):
     self.config = config
     self.env = env
     self.networks = networks
     self.prior = prior
+    self.parallel = parallel
     self.optimizer = make_optimizer(config.max_grad_norm)
+
+  def _split(self, tree, axis: int = 0):
+    """Marks the env/segment axis as split over devices (a no-op on one device)."""
+    return tree if self.parallel is None else self.parallel.constrain(tree, axis)
 
   # --- init ------------------------------------------------------------------------------
   def init(self, key: jax.Array) -> TrainState:
@@ -104,9 +110,11 @@ class Learner:
     act = self.act_fn(ts.params, ts.obs_stats)
 
     def one(env_state, key_u):
-      return unroll(self.env, env_state, act, key_u, self.config.unroll_length)
+      return unroll(self.env, env_state, act, key_u, self.config.unroll_length, self._split)
 
-    return jax.lax.scan(one, ts.env_state, jax.random.split(key, self.config.num_unrolls))
+    env_state, data = jax.lax.scan(one, ts.env_state,
+                                   jax.random.split(key, self.config.num_unrolls))
+    return env_state, self._split(data, axis=2)
 
   def posterior_reward(self, post_params, obs_n: jax.Array, data: Transition):
     """r_post `[...]` and Q' accuracy from the *current* posterior, gradients stopped."""
@@ -141,7 +149,7 @@ class Learner:
       x = x[perm].reshape(c.num_minibatches, c.batch_size, *x.shape[1:])
       return jnp.swapaxes(x, 1, 2)  # [M, T, batch_size, ...]: time-major for GAE
 
-    mbs = jax.tree.map(to_minibatches, batch)
+    mbs = self._split(jax.tree.map(to_minibatches, batch), axis=2)
     return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs)
 
   # --- the iteration ---------------------------------------------------------------------
@@ -156,15 +164,16 @@ class Learner:
     r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_n, data)
     rewards = (data.reward + hyper.posterior_weight * r_post) * c.reward_scaling
 
-    def segments(x):  # [U, T, B, ...] -> [U * B, T, ...]
-      x = jnp.swapaxes(x, 1, 2)
+    def segments(x):  # [U, T, B, ...] -> [B * U, T, ...]
+      # Env-major, so that each device's block of segments comes from its own envs.
+      x = jnp.moveaxis(x, 2, 0)
       return x.reshape(x.shape[0] * x.shape[1], *x.shape[2:])
 
     # Only what the losses read is shuffled each epoch (gathers cost memory bandwidth).
     lean = data.replace(obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(),
                         nan=(), metrics={})
-    batch = jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n, "data": lean,
-                                    "rewards": rewards})
+    batch = self._split(jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n,
+                                                "data": lean, "rewards": rewards}))
     carry = (ts.params, ts.opt_state, ts.posterior_params, ts.posterior_opt_state, key_sgd)
     carry, sgd_metrics = jax.lax.scan(
         lambda cr, k: self.epoch(cr, k, batch, hyper), carry,

@@ -1,0 +1,314 @@
+"""Grid sweeps over seeds and traced hyperparameters as one vmapped program.
+
+    rows = inforl_jax.sweep(cfg, seeds=range(4), posterior_weight=[0.0, 0.5, 1.0])
+
+Every grid point (seed x lambda x learning rate x ...) is a full training run of `cfg`'s shape;
+the points are stacked on a leading axis and trained together by `jax.vmap` of the same
+iteration that `train` jits, with lambda, the learning rates and the entropy cost as traced
+values (`Hyper`), so the grid compiles once. A point's keys come from its seed exactly as in
+`train`, so each row equals the separate run with that seed and those values.
+
+If the whole grid does not fit in device memory, it is cut into groups that do (judged from the
+compiled program's own memory analysis); a short last group is padded with copies of its last
+point so that every group reuses one compiled program.
+
+Written under `<out>/<name>/`: one ordinary run directory per point (config.json,
+metrics.jsonl, tb/, checkpoints/: `inforl_jax.evaluate` works on each), and `sweep.csv`,
+`sweep.json` and `sweep.png` with one row per point.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Iterable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from inforl_jax import parallel
+from inforl_jax.config import Config, ConfigError
+from inforl_jax.training import host_loop, make_learner, run_keys, select_device, write_config
+from inforl_jax.update import Hyper
+
+SWEPT = ("posterior_weight", "learning_rate", "posterior_learning_rate", "entropy_cost")
+"""Config fields a sweep may vary besides the seed (the traced fields of `Hyper`)."""
+
+_SHORT = {"seed": "s", "posterior_weight": "pw", "learning_rate": "lr",
+          "posterior_learning_rate": "plr", "entropy_cost": "ent"}
+
+
+def grid_points(config: Config, seeds: Iterable[int], **values: Sequence[float] | None
+                ) -> list[Config]:
+  """The grid as one config per point: seeds outermost, then the fields in `SWEPT` order."""
+  unknown = set(values) - set(SWEPT)
+  if unknown:
+    raise ConfigError(f"cannot sweep {sorted(unknown)}: sweepable fields are seeds and "
+                      f"{', '.join(SWEPT)} (others change the compiled program: run them "
+                      f"separately)")
+  axes = {"seed": [int(s) for s in seeds]}
+  for name in SWEPT:
+    v = values.get(name)
+    if v is not None:
+      axes[name] = [float(x) for x in (v if isinstance(v, Iterable) else [v])]
+  for name, v in axes.items():
+    if not v:
+      raise ConfigError(f"sweep over {name}: empty list of values")
+  points = [config.replace(**dict(zip(axes, combo, strict=True)))
+            for combo in itertools.product(*axes.values())]
+  for p in points:
+    p.validate()
+  return points
+
+
+def point_name(point: Config, varying: Sequence[str]) -> str:
+  return "-".join(f"{_SHORT[k]}{getattr(point, k):g}" for k in varying) or "s0"
+
+
+def _available_bytes() -> float:
+  dev = jax.local_devices()[0]
+  stats = dev.memory_stats() or {}
+  if "bytes_limit" in stats:
+    return float(stats["bytes_limit"] - stats.get("bytes_in_use", 0))
+  return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / 2
+
+
+def _program_bytes(compiled) -> float | None:
+  try:
+    m = compiled.memory_analysis()
+    return float(m.temp_size_in_bytes + m.argument_size_in_bytes + m.output_size_in_bytes)
+  except Exception:  # not every backend reports it
+    return None
+
+
+def sweep(config: Config, *, seeds: Iterable[int] = (0,),
+          posterior_weight: Sequence[float] | None = None,
+          learning_rate: Sequence[float] | None = None,
+          posterior_learning_rate: Sequence[float] | None = None,
+          entropy_cost: Sequence[float] | None = None,
+          out: str | None = None, name: str = "", max_parallel: int = 0,
+          memory_fraction: float = 0.8, evaluate: bool = False,
+          quiet: bool = False) -> list[dict]:
+  """Trains every point of the grid; returns one row per point (the sweep table).
+
+  `max_parallel` caps the points trained at once (0 = as many as fit in `memory_fraction` of
+  the free device memory). `evaluate=True` also runs `inforl_jax.evaluate` on every point.
+  Rows: the swept values, final `episode_return` / `episode_length`, `posterior_accuracy`
+  (rollout) and `posterior_loss` (MSE for continuous codes, cross-entropy for categorical),
+  `steps_per_second` of that point and of its whole group, wall time, and its run directory.
+  """
+  base = config.resolved()
+  select_device(base.device)
+  points = grid_points(base, seeds, posterior_weight=posterior_weight,
+                       learning_rate=learning_rate,
+                       posterior_learning_rate=posterior_learning_rate, entropy_cost=entropy_cost)
+  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
+  sweep_dir = os.path.join(out or base.out, name or f"{base.env}-sweep-{time.strftime('%Y%m%d-%H%M%S')}")
+  if os.path.exists(os.path.join(sweep_dir, "sweep.json")):
+    raise ConfigError(f"{sweep_dir} already holds a sweep: pick another name")
+  run_dirs = [os.path.join(sweep_dir, point_name(p, varying)) for p in points]
+  if len(set(run_dirs)) != len(run_dirs):
+    raise ConfigError("the grid has repeated points (a value listed twice)")
+
+  learner = make_learner(base)
+  par = learner.parallel
+  chunk = min(base.log_every, base.num_iterations)
+
+  def init(key_init):
+    return jax.vmap(learner.init)(key_init)
+
+  def step(ts, key_loop, hyper):
+    return jax.vmap(lambda t, k, h: learner.run(t, k, h, chunk))(ts, key_loop, hyper)
+
+  def compiled_for(g: int):
+    keys = jax.ShapeDtypeStruct((g, *jax.random.PRNGKey(0).shape), jnp.uint32)
+    abstract = jax.eval_shape(init, keys)
+    hyper = jax.eval_shape(lambda: _stack([Hyper.from_config(base)] * g))
+    kw = {}
+    if par is not None:
+      sh = par.state_shardings(abstract, lead=1)
+      kw = {"in_shardings": (sh, par.replicated, par.replicated),
+            "out_shardings": (sh, par.replicated)}
+      init_fn = jax.jit(init, out_shardings=sh)
+    else:
+      init_fn = jax.jit(init)
+    return init_fn, jax.jit(step, donate_argnums=0, **kw).lower(abstract, keys, hyper).compile()
+
+  # Largest group that fits: compile for it and read the program's own memory needs.
+  g = min(len(points), max_parallel or len(points))
+  t_compile = time.time()
+  while True:
+    init_fn, program = compiled_for(g)
+    need = _program_bytes(program)
+    if max_parallel or need is None or need <= memory_fraction * _available_bytes() or g == 1:
+      break
+    g = max(1, math.floor(g * memory_fraction * _available_bytes() / need))
+  groups = [list(range(i, min(i + g, len(points)))) for i in range(0, len(points), g)]
+  if not quiet:
+    print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
+          f"group(s) of {g}; compiled in {time.time() - t_compile:.1f}s", flush=True)
+
+  for i, p in enumerate(points):
+    write_config(run_dirs[i], p)
+  rows: list[dict] = []
+  for gi, idx in enumerate(groups):
+    padded = idx + [idx[-1]] * (g - len(idx))
+    keys = [run_keys(points[i].seed) for i in padded]
+    key_init = jnp.stack([k[0] for k in keys])
+    key_loop = jnp.stack([k[1] for k in keys])
+    hyper = _stack([Hyper.from_config(points[i]) for i in padded])
+    t0 = time.time()
+    ts = init_fn(key_init)
+
+    def progress(last, total_steps, dt, idx=idx, gi=gi):
+      if quiet:
+        return
+      rets = [r.get("episode_return") for r in last]
+      rets = [x for x in rets if x is not None and math.isfinite(x)]
+      ret = f"return min/mean/max {min(rets):.1f}/{np.mean(rets):.1f}/{max(rets):.1f}" if rets else "return -"
+      sps = sum(r["steps_per_second"] for r in last)
+      print(f"group {gi + 1}/{len(groups)} | it {last[0]['iteration']} | steps "
+            f"{last[0]['env_steps']:,}/{total_steps:,} per point | {sps:,.0f} steps/s over "
+            f"{len(idx)} points | {ret}", flush=True)
+
+    def run_chunk(ts, key_loop=key_loop, hyper=hyper):
+      return program(ts, key_loop, hyper)
+
+    ts, last = host_loop(base, run_chunk, ts,
+                         [run_dirs[i] for i in idx], batched=True, quiet=quiet,
+                         t_compile=t_compile if gi == 0 else t0, progress=progress)
+    wall = time.time() - t0
+    for j, i in enumerate(idx):
+      rows.append(_row(points[i], varying, last[j], run_dirs[i], wall, len(idx), g))
+      if evaluate and base.eval_episodes >= 0:
+        from inforl_jax.evaluate import evaluate_run
+        point_ts = jax.tree.map(lambda x, j=j: x[j], ts.replace(env_state=()))
+        ev = evaluate_run(run_dirs[i], learner=make_learner(points[i], data_parallel=False),
+                          ts=point_ts, quiet=True, episodes=base.eval_episodes or None)
+        rows[-1]["evaluation"] = {k: v for k, v in ev["summary"].items()
+                                  if isinstance(v, int | float)}
+  if parallel.is_main_process():
+    write_table(sweep_dir, rows, varying)
+  return rows
+
+
+def _stack(hypers: list[Hyper]) -> Hyper:
+  return jax.tree.map(lambda *x: jnp.stack(x), *hypers)
+
+
+def _row(point: Config, varying, last: dict, run_dir: str, wall: float, n: int, g: int) -> dict:
+  row = {k: getattr(point, k) for k in ("seed", *SWEPT)}
+  steady = last.get("steps_per_second", float("nan"))
+  row.update({
+      "episode_return": last.get("episode_return"),
+      "episode_length": last.get("episode_length"),
+      "posterior_accuracy": last.get("posterior_accuracy_rollout"),
+      "posterior_loss": last.get("posterior_loss"),
+      "env_steps": last.get("env_steps"),
+      "steps_per_second": steady,
+      "group_steps_per_second": steady * g,
+      "group_size": n,
+      "wall_s": wall,
+      "run_dir": run_dir,
+  })
+  return row
+
+
+def write_table(sweep_dir: str, rows: list[dict], varying: Sequence[str]) -> None:
+  os.makedirs(sweep_dir, exist_ok=True)
+  flat = [{k: v for k, v in r.items() if not isinstance(v, dict)} for r in rows]
+  with open(os.path.join(sweep_dir, "sweep.csv"), "w", newline="") as f:
+    w = csv.DictWriter(f, fieldnames=list(flat[0]))
+    w.writeheader()
+    w.writerows(flat)
+  with open(os.path.join(sweep_dir, "sweep.json"), "w") as f:
+    json.dump({"varying": list(varying), "rows": rows}, f, indent=1)
+  plot_table(rows, varying, os.path.join(sweep_dir, "sweep.png"))
+
+
+def plot_table(rows: list[dict], varying: Sequence[str], path: str) -> None:
+  """Final return and posterior accuracy against the first swept value (the seed if only seeds
+  vary), one marker per point, colour by the second swept value, and the mean over seeds."""
+  import matplotlib
+  matplotlib.use("Agg")
+  import matplotlib.pyplot as plt
+
+  x_key = varying[1] if len(varying) > 1 else "seed"
+  c_key = varying[2] if len(varying) > 2 else None
+  fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+  groups = sorted({r[c_key] for r in rows}) if c_key else [None]
+  for ax, (metric, label) in zip(axes, (("episode_return", "final episode return"),
+                                        ("posterior_accuracy", "posterior accuracy (rollout)")),
+                                 strict=True):
+    for gv in groups:
+      sel = [r for r in rows if c_key is None or r[c_key] == gv]
+      xs = np.array([r[x_key] for r in sel], float)
+      ys = np.array([np.nan if r[metric] is None else r[metric] for r in sel], float)
+      tag = "" if gv is None else f"{c_key}={gv:g}"
+      ax.scatter(xs, ys, alpha=0.6, label=tag or None)
+      ux = np.unique(xs)
+      if x_key != "seed" and len(ux) > 1:
+        ax.plot(ux, [np.nanmean(ys[xs == u]) for u in ux], "-", alpha=0.8)
+    ax.set_xlabel(x_key)
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    if c_key:
+      ax.legend(fontsize=8)
+  fig.suptitle(f"sweep: {len(rows)} points, mean over seeds as lines")
+  fig.tight_layout()
+  fig.savefig(path, dpi=110)
+  plt.close(fig)
+
+
+def main(argv=None) -> int:
+  """`python -m inforl_jax.sweep --env ant_direction --seeds 0 1 --posterior-weights 0 1`"""
+  import argparse
+  import sys
+
+  from inforl_jax.checkpoint import CheckpointError
+  from inforl_jax.cli import add_config_args, config_from_args
+  from inforl_jax.logger import err
+
+  p = argparse.ArgumentParser(description="Sweep seeds x lambda x learning rates x entropy "
+                              "cost as one vmapped program; writes one run directory per point "
+                              "and sweep.csv/json/png.")
+  add_config_args(p)
+  p.add_argument("--seeds", type=int, nargs="+", default=[0])
+  p.add_argument("--posterior-weights", type=float, nargs="+", default=None)
+  p.add_argument("--learning-rates", type=float, nargs="+", default=None)
+  p.add_argument("--posterior-learning-rates", type=float, nargs="+", default=None)
+  p.add_argument("--entropy-costs", type=float, nargs="+", default=None)
+  p.add_argument("--name", default="", help="sweep directory inside --out")
+  p.add_argument("--max-parallel", type=int, default=0,
+                 help="points trained at once (0 = as many as fit in device memory)")
+  p.add_argument("--evaluate", action="store_true", help="evaluate every point at the end")
+  p.add_argument("--quiet", action="store_true")
+  args = p.parse_args(argv)
+  parallel.initialize_distributed()
+  try:
+    cfg = config_from_args(args)
+    rows = sweep(cfg, seeds=args.seeds, posterior_weight=args.posterior_weights,
+                 learning_rate=args.learning_rates,
+                 posterior_learning_rate=args.posterior_learning_rates,
+                 entropy_cost=args.entropy_costs, out=cfg.out, name=args.name,
+                 max_parallel=args.max_parallel, evaluate=args.evaluate, quiet=args.quiet)
+  except (ConfigError, CheckpointError) as e:
+    err(str(e))
+    return 2
+  cols = ("seed", "posterior_weight", "learning_rate", "entropy_cost", "episode_return",
+          "posterior_accuracy", "steps_per_second")
+  print(" ".join(f"{c:>16}" for c in cols))
+  for r in rows:
+    print(" ".join(f"{r[c]:>16.4g}" if isinstance(r[c], int | float) else f"{'-':>16}"
+                   for c in cols))
+  sys.stdout.flush()
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())

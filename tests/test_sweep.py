@@ -1,0 +1,87 @@
+"""`inforl_jax.sweep`: one vmapped program over seeds x lambda, rows equal separate runs."""
+
+import csv
+import json
+
+import jax
+import numpy as np
+import pytest
+
+import inforl_jax
+from inforl_jax.config import ConfigError
+from inforl_jax.sweep import grid_points
+
+from test_training import toy_config
+
+# sweep row key -> the same number in a run's metrics row
+ROW_KEYS = {"episode_return": "episode_return", "posterior_loss": "posterior_loss",
+            "posterior_accuracy": "posterior_accuracy_rollout"}
+
+
+def _close(a, b, tol=1e-4):
+  return all(np.allclose(x, y, rtol=tol, atol=tol, equal_nan=True)
+             for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+  out = tmp_path_factory.mktemp("sweep")
+  rows = inforl_jax.sweep(toy_config(), seeds=[0, 1], posterior_weight=[0.0, 1.0], out=str(out),
+                          name="g", quiet=True)
+  return out / "g", rows
+
+
+def test_sweep_returns_a_row_per_point_and_writes_the_table(grid):
+  sweep_dir, rows = grid
+  assert [(r["seed"], r["posterior_weight"]) for r in rows] == [(0, 0.0), (0, 1.0), (1, 0.0),
+                                                                 (1, 1.0)]
+  assert all(r["group_size"] == 4 and r["steps_per_second"] > 0 for r in rows)
+  with open(sweep_dir / "sweep.csv") as f:
+    table = list(csv.DictReader(f))
+  assert len(table) == 4 and float(table[1]["posterior_weight"]) == 1.0
+  assert json.loads((sweep_dir / "sweep.json").read_text())["varying"] == ["seed",
+                                                                          "posterior_weight"]
+  assert (sweep_dir / "sweep.png").stat().st_size > 1000
+  for r in rows:  # every point is an ordinary run directory
+    cfg = json.loads(open(f"{r['run_dir']}/config.json").read())
+    assert (cfg["seed"], cfg["posterior_weight"]) == (r["seed"], r["posterior_weight"])
+    assert len(open(f"{r['run_dir']}/metrics.jsonl").readlines()) == 3
+
+
+def test_lambda_zero_rows_equal_separate_plain_runs(grid, tmp_path):
+  _, rows = grid
+  for r in rows[0::2]:
+    assert r["posterior_weight"] == 0.0
+    cfg = toy_config(seed=r["seed"], posterior_weight=0.0, out=str(tmp_path),
+                     run_name=f"plain{r['seed']}")
+    plain = inforl_jax.train(cfg, quiet=True, evaluate=False)
+    for k, m in ROW_KEYS.items():
+      assert np.isclose(r[k], plain["final"][m], rtol=1e-4, atol=1e-5), k
+    _, ts_sweep = inforl_jax.load(r["run_dir"])
+    _, ts_plain = inforl_jax.load(plain["run_dir"])
+    assert _close(ts_sweep.params, ts_plain.params)
+    assert _close(ts_sweep.posterior_params, ts_plain.posterior_params)
+  # and lambda actually reaches each point: the lambda=1 rows differ from their lambda=0 twin
+  assert not np.isclose(rows[0]["posterior_loss"], rows[1]["posterior_loss"], rtol=1e-6)
+
+
+def test_groups_that_do_not_fit_at_once_give_the_same_rows(grid, tmp_path):
+  _, rows = grid
+  chunked = inforl_jax.sweep(toy_config(), seeds=[0, 1], posterior_weight=[0.0, 1.0],
+                             out=str(tmp_path), name="c", max_parallel=3, quiet=True)
+  assert [r["group_size"] for r in chunked] == [3, 3, 3, 1]  # the last group is padded
+  for a, b in zip(rows, chunked, strict=True):
+    for k in ROW_KEYS:
+      assert np.isclose(a[k], b[k], rtol=1e-4, atol=1e-5), k
+
+
+def test_bad_grids_are_refused_before_anything_is_written(tmp_path):
+  with pytest.raises(ConfigError, match="cannot sweep"):
+    grid_points(toy_config(), [0], num_envs=[4, 8])
+  with pytest.raises(ConfigError, match="empty"):
+    grid_points(toy_config(), [])
+  with pytest.raises(ConfigError, match="repeated"):
+    inforl_jax.sweep(toy_config(), seeds=[0, 0], out=str(tmp_path), name="r", quiet=True)
+  with pytest.raises(ConfigError, match="posterior_weight"):
+    inforl_jax.sweep(toy_config(), posterior_weight=[-1.0], out=str(tmp_path), name="n")
+  assert list(tmp_path.iterdir()) == []
