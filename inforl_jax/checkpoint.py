@@ -25,6 +25,31 @@ def _learner_part(ts: TrainState) -> dict:
           "obs_stats": ts.obs_stats, "iteration": ts.iteration}
 
 
+PARAMS_ONLY = "PARAMS_ONLY"
+"""Marker file in a checkpoints directory whose steps hold only the trained networks and
+observation statistics (`export.py`: small enough to commit; enough to evaluate, not to resume)."""
+
+
+def _policy_part(ts: TrainState) -> dict:
+  return {"params": ts.params, "posterior_params": ts.posterior_params,
+          "obs_stats": ts.obs_stats, "iteration": ts.iteration}
+
+
+def is_params_only(ckpt_dir: str) -> bool:
+  return os.path.exists(os.path.join(ckpt_dir, PARAMS_ONLY))
+
+
+def save_params_only(ckpt_dir: str, ts: TrainState) -> int:
+  mngr = manager(ckpt_dir, max_to_keep=1)
+  step = int(jax.device_get(ts.iteration))
+  mngr.save(step, args=ocp.args.StandardSave(_policy_part(ts)), force=True)
+  mngr.wait_until_finished()
+  mngr.close()
+  with open(os.path.join(ckpt_dir, PARAMS_ONLY), "w") as f:
+    f.write("networks and observation statistics only (no optimizer state): evaluate, not resume\n")
+  return step
+
+
 def manager(ckpt_dir: str, max_to_keep: int = 3) -> ocp.CheckpointManager:
   return ocp.CheckpointManager(
       os.path.abspath(ckpt_dir),
@@ -48,15 +73,16 @@ def latest_step(ckpt_dir: str) -> int | None:
 def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
             sharding: jax.sharding.Sharding | None = None) -> TrainState:
   """Fills `template` (a state of the same config, concrete or `jax.eval_shape`) from the
-  checkpoint. Arrays are placed with `sharding` (default: this process's first device), not
+  checkpoint (a params-only one leaves the template's optimizer states). Arrays are placed with `sharding` (default: this process's first device), not
   with the layout they were saved from, so a checkpoint restores on any device count."""
   step = latest_step(ckpt_dir) if step is None else step
   if step is None:
     raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "
                           "(start a new run without --resume)")
   sharding = sharding or jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
+  part = _policy_part if is_params_only(ckpt_dir) else _learner_part
   abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=sharding),
-                          _learner_part(template))
+                          part(template))
   try:
     got = manager(ckpt_dir).restore(step, args=ocp.args.StandardRestore(abstract))
   except Exception as e:  # orbax raises many types for truncated/garbled files

@@ -226,8 +226,10 @@ def write_table(sweep_dir: str, rows: list[dict], varying: Sequence[str]) -> Non
     w = csv.DictWriter(f, fieldnames=list(flat[0]))
     w.writeheader()
     w.writerows(flat)
+  meta = {"device": jax.devices()[0].device_kind, "devices": jax.device_count(),
+          "jax": jax.__version__, "finished": time.strftime("%Y-%m-%d %H:%M:%S")}
   with open(os.path.join(sweep_dir, "sweep.json"), "w") as f:
-    json.dump({"varying": list(varying), "rows": rows}, f, indent=1)
+    json.dump({"meta": meta, "varying": list(varying), "rows": rows}, f, indent=1)
   plot_table(rows, varying, os.path.join(sweep_dir, "sweep.png"))
 
 

@@ -103,6 +103,10 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     if checkpoint.latest_step(os.path.join(resume, "checkpoints")) is None:
       raise checkpoint.CheckpointError(f"--resume {resume}: no checkpoint in "
                                        f"{resume}/checkpoints; nothing to resume from")
+    if checkpoint.is_params_only(os.path.join(resume, "checkpoints")):
+      raise checkpoint.CheckpointError(
+          f"--resume {resume}: its checkpoint holds only the trained networks (exported for "
+          f"evaluation, no optimizer state); resume the original run directory instead")
     with open(cfg_path) as f:
       config = config_from_json(json.load(f))
     if num_devices is not None and num_devices != config.num_devices:
@@ -196,6 +200,7 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
   logs = [RunLogger(d, quiet=quiet or batched) if main else None for d in run_dirs]
   mngrs = [checkpoint.manager(os.path.join(d, "checkpoints")) for d in run_dirs]
   last = [{} for _ in run_dirs]
+  t_start = time.time()
   iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731
   last_ckpt = iteration(ts)
   try:
@@ -229,7 +234,26 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
         log.close()
     for m in mngrs:
       m.close()
+  if main:
+    for d, row in zip(run_dirs, last, strict=True):
+      write_run_info(d, {"wall_s": time.time() - t_start, "wall_s_with_compile":
+                         time.time() - t_compile, "runs_trained_together": len(run_dirs) if batched else 1,
+                         "iteration": row.get("iteration"), "env_steps": row.get("env_steps")})
   return ts, last
+
+
+def write_run_info(run_dir: str, info: dict) -> None:
+  """`run_info.json`: where and how long the training ran (appended to across resumes)."""
+  path = os.path.join(run_dir, "run_info.json")
+  history = []
+  if os.path.exists(path):
+    with open(path) as f:
+      history = json.load(f).get("sessions", [])
+  history.append({"device": jax.devices()[0].device_kind, "backend": jax.default_backend(),
+                  "devices": jax.device_count(), "jax": jax.__version__,
+                  "finished": time.strftime("%Y-%m-%d %H:%M:%S"), **info})
+  with open(path, "w") as f:
+    json.dump({"sessions": history}, f, indent=1)
 
 
 def load(run_dir: str) -> tuple[Learner, TrainState]:

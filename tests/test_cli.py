@@ -49,7 +49,8 @@ def test_every_config_field_is_a_flag_with_help():
   for f in dataclasses.fields(Config):
     flag = "--" + f.name.replace("_", "-")
     assert flag in text, flag
-  docs = cli._field_docs()
+  from inforl_jax.cli import _field_docs
+  docs = _field_docs()
   assert set(docs) == {f.name for f in dataclasses.fields(Config)}
 
 

@@ -1,0 +1,57 @@
+"""Export a run directory for shipping (e.g. `results/<env>/`): its config, metrics, run info
+and evaluation, and a checkpoint of the trained networks and observation statistics only (no
+optimizer state: a third of the size, enough for `inforl_jax.evaluate`, not for `--resume`).
+
+    python -m inforl_jax.export runs/ant_direction-sweep/s0-pw3 results/ant_direction
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+
+from inforl_jax import checkpoint
+from inforl_jax.config import ConfigError
+
+COPIED = ("config.json", "metrics.jsonl", "run_info.json")
+
+
+def export_run(src: str, dst: str, *, with_eval: bool = True) -> str:
+  """Writes `dst` (which must not hold a run yet) from run directory `src`; returns `dst`."""
+  from inforl_jax.training import load
+  if not os.path.isfile(os.path.join(src, "config.json")):
+    raise ConfigError(f"{src} is not a run directory (no config.json)")
+  if os.path.exists(os.path.join(dst, "config.json")):
+    raise ConfigError(f"{dst} already holds a run: remove it first")
+  _, ts = load(src)  # fails with CheckpointError before anything is written
+  os.makedirs(dst, exist_ok=True)
+  for name in COPIED:
+    if os.path.exists(os.path.join(src, name)):
+      shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
+  checkpoint.save_params_only(os.path.join(dst, "checkpoints"), ts)
+  if with_eval and os.path.isdir(os.path.join(src, "eval")):
+    shutil.copytree(os.path.join(src, "eval"), os.path.join(dst, "eval"), dirs_exist_ok=True)
+  return dst
+
+
+def main(argv=None) -> int:
+  import argparse
+
+  from inforl_jax.logger import err
+  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  p.add_argument("src")
+  p.add_argument("dst")
+  p.add_argument("--no-eval", action="store_true", help="don't copy src/eval")
+  args = p.parse_args(argv)
+  try:
+    export_run(args.src, args.dst, with_eval=not args.no_eval)
+  except (ConfigError, checkpoint.CheckpointError) as e:
+    err(str(e))
+    return 2
+  print(f"exported {args.src} -> {args.dst}")
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main())
