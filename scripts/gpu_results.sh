@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|B
+# Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
+# compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
+set -u
+export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_MEM_FRACTION=${MEM_FRACTION:-0.15}
+nvidia-smi -L
+sweep() {  # name timeout args...
+  local name=$1 limit=$2; shift 2
+  timeout "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
+    --checkpoint-every 25 "$@" > "$OUT/$name.log" 2>&1
+  echo "== $name rc=$?"; tail -6 "$OUT/$name.log"
+}
+case "$1" in
+  A)
+    sweep ant 300 --env ant_direction --posterior-weights 0 1 3 10 &
+    sweep walker 300 --env walker2d_speed --posterior-weights 0 1 3 10 &
+    sweep fetch2 300 --env fetch_reach_2goal --posterior-weights 0 1 &
+    sweep fetch3 300 --env fetch_reach_3goal --posterior-weights 0 1 &
+    sweep fetch4 300 --env fetch_reach_4goal --posterior-weights 0 1 &
+    wait
+    tar czf "$OUT/runs.tar.gz" -C /tmp runs
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 200 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+      --out "$OUT" > "$OUT/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
+    ;;
+  B)
+    sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
+    wait
+    tar czf "$OUT/runs.tar.gz" -C /tmp runs
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 220 python3 benchmarks/throughput.py --env humanoid_speed fetch_reach_2goal \
+      --out "$OUT" > "$OUT/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
+    ;;
+esac
+ls -la "$OUT"
