@@ -1,0 +1,128 @@
+"""Turn GPU sweep directories into `results/`: evaluate every point (on this machine), score it
+against the targets of the reproduction issue, export the best InfoRL point of each env to
+`results/<env>/` and its lambda = 0 twin to `results/<env>_lambda0/`, and write
+`results/summary.json` with every point's numbers (what was tried and what it gave).
+
+    python scripts/make_results.py RUNS_DIR [RUNS_DIR ...] [--episodes N] [--results results]
+
+RUNS_DIR holds sweep directories (`<sweep>/<point>/config.json`), e.g. an unpacked
+`scripts/gpu_results.sh` tarball.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import shutil
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from inforl_jax.evaluate import evaluate_run  # noqa: E402
+from inforl_jax.export import export_run  # noqa: E402
+
+
+def score(ev: dict, config: dict) -> dict:
+  """The issue's target numbers for one evaluation, and which are met."""
+  s, env = ev["summary"], config["env"]
+  inp = np.array(ev["in_prior"], bool)
+  per = ev["per_code"]
+  out: dict = {"return_mean": s["return_mean"], "length_mean": s["length_mean"]}
+  if env == "ant_direction":
+    e = ev["episodes"]
+    dt = ev["settings"]["dt"]
+    speed = np.array(e["distance"], float) / (np.maximum(np.array(e["length"], float), 1) * dt)
+    out.update(arc_deg=s["coverage_deg"], abs_spearman=abs(s["spearman"]),
+               mean_speed=float(speed[inp].mean()))
+    out["targets"] = {"arc_deg>=270": out["arc_deg"] >= 270,
+                      "abs_spearman>=0.95": out["abs_spearman"] >= 0.95,
+                      "mean_speed>=1": out["mean_speed"] >= 1.0}
+  elif env.endswith("_speed"):
+    means = np.array(per["outcome_mean"], float)[inp]
+    lo, hi = float(means.min()), float(means.max())
+    out.update(spearman=s["spearman"], speed_min=lo, speed_max=hi,
+               speed_ratio=hi / lo if lo > 0 else float("inf") if hi > 0 else float("nan"))
+    healthy = s["length_mean"] >= 0.9 * ev["settings"]["episode_length"]
+    out["targets"] = {"spearman>=0.9": s["spearman"] >= 0.9,
+                      "max/min_speed>=2": lo > 0 and hi / lo >= 2,
+                      "forward_and_healthy": lo > 0 and healthy}
+  else:
+    out.update(assignment_accuracy=s["assignment_accuracy"], success_rate=s["success_rate"])
+    out["targets"] = {"diagonal>=0.95": s["assignment_accuracy"] >= 0.95,
+                      "success>=0.95": s["success_rate"] >= 0.95}
+  out["targets_met"] = int(sum(out["targets"].values()))
+  return out
+
+
+def _primary(sc: dict) -> float:
+  for k in ("abs_spearman", "spearman", "assignment_accuracy"):
+    if k in sc and sc[k] is not None:
+      return float(sc[k])
+  return 0.0
+
+
+def main(argv=None) -> int:
+  p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p.add_argument("runs", nargs="+")
+  p.add_argument("--episodes", type=int, default=None, help="per code (evaluate's default)")
+  p.add_argument("--results", default="results")
+  p.add_argument("--force-eval", action="store_true")
+  args = p.parse_args(argv)
+
+  points = sorted({os.path.dirname(c) for r in args.runs
+                   for c in glob.glob(os.path.join(r, "**", "config.json"), recursive=True)
+                   if os.path.isdir(os.path.join(os.path.dirname(c), "checkpoints"))})
+  table = []
+  for d in points:
+    with open(os.path.join(d, "config.json")) as f:
+      config = json.load(f)
+    ev_path = os.path.join(d, "eval", "evaluation.json")
+    if args.force_eval or not os.path.exists(ev_path):
+      print(f"evaluating {d} ...", flush=True)
+      evaluate_run(d, episodes=args.episodes, quiet=True)
+    with open(ev_path) as f:
+      ev = json.load(f)
+    info = {}
+    if os.path.exists(os.path.join(d, "run_info.json")):
+      with open(os.path.join(d, "run_info.json")) as f:
+        info = json.load(f)["sessions"][-1]
+    row = {"env": config["env"], "point": os.path.relpath(d, os.path.dirname(os.path.dirname(d))),
+           "posterior_weight": config["posterior_weight"], "seed": config["seed"],
+           "env_steps": ev["run"]["env_steps"], "device": info.get("device"),
+           "train_wall_s": info.get("wall_s_with_compile"),
+           "runs_trained_together": info.get("runs_trained_together"), "dir": d,
+           **score(ev, config)}
+    table.append(row)
+    print(json.dumps({k: v for k, v in row.items() if k not in ("dir",)}), flush=True)
+
+  os.makedirs(args.results, exist_ok=True)
+  chosen = {}
+  for env in sorted({r["env"] for r in table}):
+    rows = [r for r in table if r["env"] == env]
+    info = [r for r in rows if r["posterior_weight"] > 0]
+    zero = [r for r in rows if r["posterior_weight"] == 0]
+    if info:
+      best = max(info, key=lambda r: (r["targets_met"], _primary(r)))
+      chosen[env] = best["point"]
+      _export(best["dir"], os.path.join(args.results, env))
+    if zero:
+      _export(zero[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
+  with open(os.path.join(args.results, "summary.json"), "w") as f:
+    json.dump({"chosen": chosen, "points": [{k: v for k, v in r.items() if k != "dir"}
+                                           for r in table]}, f, indent=1)
+  print(f"wrote {args.results}/summary.json; chosen: {chosen}")
+  return 0
+
+
+def _export(src: str, dst: str) -> None:
+  if os.path.exists(dst):
+    shutil.rmtree(dst)
+  export_run(src, dst)
+
+
+if __name__ == "__main__":
+  sys.exit(main())
