@@ -14,15 +14,15 @@ sweep() {  # name timeout args...
 }
 case "$1" in
   A)
-    sweep ant 300 --env ant_direction --posterior-weights 0 1 5 &
-    sweep walker 300 --env walker2d_speed --posterior-weights 0 1 5 &
+    sweep ant 260 --env ant_direction --posterior-weights 0 1 5 &
+    sweep walker 260 --env walker2d_speed --posterior-weights 0 1 5 &
     for n in 2 3 4; do
-      sweep fetch$n 300 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
+      sweep fetch$n 260 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
     done
     wait
     tar czf "$OUT/runs.tar.gz" -C /tmp runs
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 120 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+    timeout 110 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
       --out "$OUT" > "$OUT/bench.log" 2>&1
     echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
     ;;
