@@ -3,9 +3,10 @@
     python benchmarks/sweep_vs_separate.py                  # GPU: 8 seeds x 512 envs, ant
     python benchmarks/sweep_vs_separate.py --seeds 2 --num-envs 32 --iterations 4   # CPU-sized
 
-Both sides train the same configs (same seeds, same steps) and write ordinary run directories;
-wall-clock includes compilation, as it would for a user (each separate run compiles its own
-program). Also reported: the steady env-steps/s after compilation, summed over the grid.
+Both sides train the same config for the same seeds and steps with the pure trainer
+(`make_train`): one program vmapped over the seeds, against one program called once per seed.
+Reported: wall-clock with and without compilation, and the ratio a user of separate processes
+would see (each of them compiles).
 """
 
 from __future__ import annotations
@@ -14,12 +15,12 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import jax  # noqa: E402
+import numpy as np  # noqa: E402
 
 import inforl_jax  # noqa: E402
 
@@ -39,45 +40,58 @@ def main(argv=None) -> int:
                               num_minibatches=8, eval_episodes=-1)
   cfg = cfg.replace(total_steps=args.iterations * cfg.steps_per_iteration,
                     log_every=max(args.iterations // 4, 1), checkpoint_every=10**6).resolved()
-  work = tempfile.mkdtemp(prefix="sweep_vs_separate_")
   seeds = list(range(args.seeds))
+  keys = jax.random.split(jax.random.PRNGKey(0), len(seeds))
+  steps = cfg.num_iterations * cfg.steps_per_iteration
   print(f"device {jax.devices()[0].device_kind}: {args.env}, {len(seeds)} seeds x {n} envs, "
         f"{cfg.num_iterations} iterations of {cfg.steps_per_iteration:,} steps each", flush=True)
+  # The pure trainer on both sides (what `sweep` and `train` run, without their file output):
+  # one program vmapped over the seeds against one program called once per seed. The separate
+  # runs share their compilation here; as separate processes each would also compile.
+  train = inforl_jax.make_train(cfg)
 
   t0 = time.perf_counter()
-  rows = inforl_jax.sweep(cfg, seeds=seeds, out=work, name="sweep", quiet=True)
+  grid = jax.jit(jax.vmap(train)).lower(keys).compile()
+  sweep_compile = time.perf_counter() - t0
+  t1 = time.perf_counter()
+  _, m_sweep = jax.block_until_ready(grid(keys))
+  sweep_run = time.perf_counter() - t1
   sweep_wall = time.perf_counter() - t0
-  sweep_sps = sum(r["steps_per_second"] for r in rows)
-  print(f"sweep:    {sweep_wall:7.1f}s wall, {sweep_sps:,.0f} steady env steps/s over the grid",
-        flush=True)
+  print(f"sweep:    {sweep_wall:7.1f}s wall ({sweep_compile:.1f}s compile), "
+        f"{len(seeds) * steps / sweep_run:,.0f} env steps/s over the grid", flush=True)
 
   t0 = time.perf_counter()
-  separate = []
-  for s in seeds:
-    summary = inforl_jax.train(cfg.replace(seed=s, out=work, run_name=f"sep{s}"), quiet=True,
-                               evaluate=False)
-    separate.append(summary["final"])
+  one = jax.jit(train).lower(keys[0]).compile()
+  sep_compile = time.perf_counter() - t0
+  t1 = time.perf_counter()
+  m_sep = [jax.block_until_ready(one(k))[1] for k in keys]
+  sep_run = time.perf_counter() - t1
   sep_wall = time.perf_counter() - t0
-  sep_sps = sum(r["steps_per_second"] for r in separate) / len(separate)
-  print(f"separate: {sep_wall:7.1f}s wall, {sep_sps:,.0f} steady env steps/s (one run at a time)",
-        flush=True)
-
+  print(f"separate: {sep_wall:7.1f}s wall ({sep_compile:.1f}s compile), "
+        f"{len(seeds) * steps / sep_run:,.0f} env steps/s one run at a time", flush=True)
+  ret = lambda m: float(np.nanmean(np.asarray(m["episode_return"])[-2:]))  # noqa: E731
   result = {"device": jax.devices()[0].device_kind, "backend": jax.default_backend(),
             "jax": jax.__version__, "env": args.env, "seeds": len(seeds), "num_envs": n,
-            "iterations": cfg.num_iterations, "steps_per_run": cfg.num_iterations * cfg.steps_per_iteration,
-            "sweep_wall_s": sweep_wall, "separate_wall_s": sep_wall,
+            "iterations": cfg.num_iterations, "steps_per_run": steps,
+            "sweep_wall_s": sweep_wall, "sweep_compile_s": sweep_compile, "sweep_run_s": sweep_run,
+            "separate_wall_s": sep_wall, "separate_compile_s": sep_compile,
+            "separate_run_s": sep_run,
             "wall_ratio_separate_over_sweep": sep_wall / sweep_wall,
-            "sweep_steady_steps_per_s": sweep_sps, "separate_steady_steps_per_s": sep_sps,
-            "steady_ratio": sweep_sps / sep_sps,
-            "final_return_sweep": [r["episode_return"] for r in rows],
-            "final_return_separate": [r["episode_return"] for r in separate],
+            "run_ratio_separate_over_sweep": sep_run / sweep_run,
+            "wall_ratio_if_each_separate_run_compiles":
+                (sep_compile * len(seeds) + sep_run) / sweep_wall,
+            "final_return_sweep": [ret(jax.tree.map(lambda x, i=i: x[i], m_sweep))
+                                   for i in range(len(seeds))],
+            "final_return_separate": [ret(m) for m in m_sep],
             "config": inforl_jax.training.config_to_json(cfg)}
   os.makedirs(args.out, exist_ok=True)
   path = os.path.join(args.out, f"sweep_vs_separate_{args.env}_{result['backend']}.json")
   with open(path, "w") as f:
     json.dump(result, f, indent=1)
-  print(f"separate/sweep wall-clock: {result['wall_ratio_separate_over_sweep']:.2f}x; steady "
-        f"throughput sweep/separate: {result['steady_ratio']:.2f}x  -> {path}", flush=True)
+  print(f"separate/sweep wall-clock: {result['wall_ratio_separate_over_sweep']:.2f}x "
+        f"(training only {result['run_ratio_separate_over_sweep']:.2f}x; "
+        f"{result['wall_ratio_if_each_separate_run_compiles']:.2f}x if every separate run "
+        f"compiled, as separate processes do) -> {path}", flush=True)
   return 0
 
 

@@ -14,17 +14,19 @@ sweep() {  # name timeout args...
 }
 case "$1" in
   A)
-    sweep ant 260 --env ant_direction --posterior-weights 0 1 5 &
-    sweep walker 260 --env walker2d_speed --posterior-weights 0 1 5 &
+    sweep ant 230 --env ant_direction --posterior-weights 0 1 5 &
+    sweep walker 230 --env walker2d_speed --posterior-weights 0 1 5 &
     for n in 2 3 4; do
-      sweep fetch$n 260 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
+      sweep fetch$n 230 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
     done
     wait
     tar czf "$OUT/runs.tar.gz" -C /tmp runs
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 110 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+    timeout 100 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
       --out "$OUT" > "$OUT/bench.log" 2>&1
     echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
+    timeout 110 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$OUT/svs.log" 2>&1
+    echo "== svs rc=$?"; tail -4 "$OUT/svs.log"
     ;;
   B)
     sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
