@@ -6,11 +6,14 @@
 set -u
 export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_MEM_FRACTION=${MEM_FRACTION:-0.15}
 nvidia-smi -L
+LOGS=/tmp/logs; mkdir -p $LOGS
+# $OUT takes at most 8 files: logs go into one, runs into one tarball.
+trap 'for f in $LOGS/*.log; do echo "=== $f"; cat "$f"; done > "$OUT/logs.txt"' EXIT
 sweep() {  # name timeout args...
   local name=$1 limit=$2; shift 2
   timeout "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
-    --checkpoint-every 25 "$@" > "$OUT/$name.log" 2>&1
-  echo "== $name rc=$?"; tail -6 "$OUT/$name.log"
+    --checkpoint-every 25 "$@" > "$LOGS/$name.log" 2>&1
+  echo "== $name rc=$?"; tail -6 "$LOGS/$name.log"
 }
 case "$1" in
   A)
@@ -23,10 +26,10 @@ case "$1" in
     tar czf "$OUT/runs.tar.gz" -C /tmp runs
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     timeout 100 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
-      --out "$OUT" > "$OUT/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
-    timeout 110 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$OUT/svs.log" 2>&1
-    echo "== svs rc=$?"; tail -4 "$OUT/svs.log"
+      --out "$OUT" > "$LOGS/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    timeout 110 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
+    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
     ;;
   B)
     sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
@@ -34,8 +37,8 @@ case "$1" in
     tar czf "$OUT/runs.tar.gz" -C /tmp runs
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     timeout 220 python3 benchmarks/throughput.py --env humanoid_speed fetch_reach_2goal \
-      --out "$OUT" > "$OUT/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$OUT/bench.log"
+      --out "$OUT" > "$LOGS/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
     ;;
 esac
 ls -la "$OUT"
