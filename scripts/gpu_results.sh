@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|B
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|L|B
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -15,6 +15,23 @@ sweep() {  # name timeout args...
     --checkpoint-every 25 "$@" > "$LOGS/$name.log" 2>&1
   echo "== $name rc=$?"; tail -6 "$LOGS/$name.log"
 }
+pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
+  python3 - <<'PY'
+import glob, os, shutil
+from inforl_jax.export import export_run
+for cfg in glob.glob("/tmp/runs/*/*/config.json"):
+  src = os.path.dirname(cfg)
+  dst = src.replace("/tmp/runs", "/tmp/packed")
+  try:
+    export_run(src, dst)
+  except Exception as e:  # a point killed before its first checkpoint
+    print("not exported:", src, type(e).__name__, e)
+for f in glob.glob("/tmp/runs/*/sweep.*"):
+  os.makedirs(os.path.dirname(f.replace("/tmp/runs", "/tmp/packed")), exist_ok=True)
+  shutil.copy2(f, f.replace("/tmp/runs", "/tmp/packed"))
+PY
+  tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
+}
 case "$1" in
   A)
     sweep ant 230 --env ant_direction --posterior-weights 0 1 5 &
@@ -23,7 +40,7 @@ case "$1" in
       sweep fetch$n 230 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
     done
     wait
-    tar czf "$OUT/runs.tar.gz" -C /tmp runs
+    pack
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     timeout 100 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
       --out "$OUT" > "$LOGS/bench.log" 2>&1
@@ -31,10 +48,21 @@ case "$1" in
     timeout 110 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
     echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
     ;;
+  L)  # what fits a short lease: lambda 0 against one lambda, then our throughput against raw
+    sweep ant 170 --env ant_direction --posterior-weights 0 5 &
+    sweep walker 170 --env walker2d_speed --posterior-weights 0 5 &
+    sweep fetch2 170 --env fetch_reach_2goal --total-steps 6000000 --posterior-weights 0 1 &
+    wait
+    pack
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 75 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+      --skip brax ours0 --out "$OUT" > "$LOGS/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    ;;
   B)
     sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
     wait
-    tar czf "$OUT/runs.tar.gz" -C /tmp runs
+    pack
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     timeout 220 python3 benchmarks/throughput.py --env humanoid_speed fetch_reach_2goal \
       --out "$OUT" > "$LOGS/bench.log" 2>&1
