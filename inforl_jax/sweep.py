@@ -261,7 +261,7 @@ def plot_table(rows: list[dict], varying: Sequence[str], path: str) -> None:
     ax.grid(alpha=0.3)
     if c_key:
       ax.legend(fontsize=8)
-  fig.suptitle(f"sweep: {len(rows)} points, mean over seeds as lines")
+  fig.suptitle(f"sweep: {len(rows)} points (lines: mean over seeds)")
   fig.tight_layout()
   fig.savefig(path, dpi=110)
   plt.close(fig)
