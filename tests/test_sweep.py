@@ -85,3 +85,25 @@ def test_bad_grids_are_refused_before_anything_is_written(tmp_path):
   with pytest.raises(ConfigError, match="posterior_weight"):
     inforl_jax.sweep(toy_config(), posterior_weight=[-1.0], out=str(tmp_path), name="n")
   assert list(tmp_path.iterdir()) == []
+
+
+def test_sweep_command_line(tmp_path, capsys):
+  from inforl_jax.sweep import main
+  args = ["--env", "toy_point", "--num-envs", "16", "--batch-size", "16", "--num-minibatches", "2",
+          "--unroll-length", "4", "--total-steps", "128", "--policy-hidden", "16",
+          "--value-hidden", "16", "--posterior-hidden", "16", "--out", str(tmp_path)]
+  assert main(args + ["--seeds", "0", "--posterior-weights", "0", "2", "--name", "cli"]) == 0
+  out = capsys.readouterr().out
+  assert "2 points (seed, posterior_weight)" in out and (tmp_path / "cli" / "sweep.csv").exists()
+  assert main(args + ["--seeds", "0", "0", "--name", "dup"]) == 2
+  assert "repeated points" in capsys.readouterr().err
+  assert main(["--env", "bogus", "--out", str(tmp_path)]) == 2
+
+
+def test_distributed_start_is_asked_for_only_by_the_environment():
+  from inforl_jax.parallel import distributed_requested
+  assert not distributed_requested({})
+  assert not distributed_requested({"SLURM_NTASKS": "1"})
+  assert distributed_requested({"SLURM_NTASKS": "4"})
+  assert distributed_requested({"JAX_COORDINATOR_ADDRESS": "host0:1234"})
+  assert distributed_requested({"OMPI_COMM_WORLD_SIZE": "2"})
