@@ -36,6 +36,7 @@ import numpy as np  # noqa: E402
 
 import envs_mjx  # noqa: E402,F401  (sets CPU XLA flags before jax starts)
 import inforl_jax  # noqa: E402
+from inforl_jax.sweep import program_bytes  # noqa: E402
 from inforl_jax.update import Hyper  # noqa: E402
 
 
@@ -57,14 +58,6 @@ def _install_brax_shim() -> None:
 def _peak_bytes() -> int | None:
   stats = jax.devices()[0].memory_stats() or {}
   return stats.get("peak_bytes_in_use")
-
-
-def _program_bytes(compiled) -> int | None:
-  try:
-    m = compiled.memory_analysis()
-    return int(m.temp_size_in_bytes + m.argument_size_in_bytes + m.output_size_in_bytes)
-  except Exception:  # not every backend reports it
-    return None
 
 
 def _block(x):
@@ -92,7 +85,7 @@ def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
   _block(state)
   dt = time.perf_counter() - t0
   return {"env_steps_per_s": repeats * unroll * num_envs / dt, "compile_s": compile_s,
-          "program_bytes": _program_bytes(compiled), "peak_bytes": _peak_bytes()}
+          "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes()}
 
 
 def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int) -> dict:
@@ -113,7 +106,7 @@ def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int) -> dict:
   steps = repeats * iterations * cfg.steps_per_iteration
   per_call = dt / repeats
   return {"env_steps_per_s": steps / dt, "compile_s": max(first - per_call, 0.0),
-          "program_bytes": _program_bytes(compiled), "peak_bytes": _peak_bytes(),
+          "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes(),
           "final_policy_loss": float(np.asarray(metrics["policy_loss"])[-1])}
 
 

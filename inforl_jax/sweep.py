@@ -78,7 +78,8 @@ def _available_bytes() -> float:
   return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / 2
 
 
-def _program_bytes(compiled) -> float | None:
+def program_bytes(compiled) -> float | None:
+  """Temp + argument + output bytes of a compiled program (None where the backend can't say)."""
   try:
     m = compiled.memory_analysis()
     return float(m.temp_size_in_bytes + m.argument_size_in_bytes + m.output_size_in_bytes)
@@ -144,7 +145,7 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
   t_compile = time.time()
   while True:
     init_fn, program = compiled_for(g)
-    need = _program_bytes(program)
+    need = program_bytes(program)
     if max_parallel or need is None or need <= memory_fraction * _available_bytes() or g == 1:
       break
     g = max(1, math.floor(g * memory_fraction * _available_bytes() / need))
