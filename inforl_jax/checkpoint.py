@@ -19,10 +19,6 @@ class CheckpointError(RuntimeError):
   """A checkpoint that is missing or cannot be read; the message says what to do."""
 
 
-def _learner_part(ts: TrainState) -> dict:
-  return {"params": ts.params, "posterior_params": ts.posterior_params,
-          "opt_state": ts.opt_state, "posterior_opt_state": ts.posterior_opt_state,
-          "obs_stats": ts.obs_stats, "iteration": ts.iteration}
 
 
 PARAMS_ONLY = "PARAMS_ONLY"
@@ -33,6 +29,11 @@ observation statistics (`export.py`: small enough to commit; enough to evaluate,
 def _policy_part(ts: TrainState) -> dict:
   return {"params": ts.params, "posterior_params": ts.posterior_params,
           "obs_stats": ts.obs_stats, "iteration": ts.iteration}
+
+
+def _learner_part(ts: TrainState) -> dict:
+  return {**_policy_part(ts), "opt_state": ts.opt_state,
+          "posterior_opt_state": ts.posterior_opt_state}
 
 
 def is_params_only(ckpt_dir: str) -> bool:
@@ -73,8 +74,9 @@ def latest_step(ckpt_dir: str) -> int | None:
 def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
             sharding: jax.sharding.Sharding | None = None) -> TrainState:
   """Fills `template` (a state of the same config, concrete or `jax.eval_shape`) from the
-  checkpoint (a params-only one leaves the template's optimizer states). Arrays are placed with `sharding` (default: this process's first device), not
-  with the layout they were saved from, so a checkpoint restores on any device count."""
+  checkpoint (a params-only one leaves the template's optimizer states). Arrays are placed with
+  `sharding` (default: this process's first device), not with the layout they were saved from,
+  so a checkpoint restores on any device count."""
   step = latest_step(ckpt_dir) if step is None else step
   if step is None:
     raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "

@@ -57,10 +57,9 @@ def is_main_process() -> bool:
 
 
 def resolve_num_devices(requested: int) -> int:
-  """`requested` devices (0 = all of them), checked against what jax sees."""
+  """`requested` devices (0 = all of them; >= 0, as `Config.validate` checks), checked against
+  what jax sees."""
   available = jax.device_count()
-  if requested < 0:
-    raise ConfigError(f"num_devices must be >= 0 (0 = all), got {requested}")
   if requested > available:
     raise ConfigError(f"num_devices {requested} but jax sees {available} device(s) "
                      f"({jax.default_backend()}): use --num-devices {available} or fewer")

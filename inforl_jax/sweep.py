@@ -33,8 +33,15 @@ import numpy as np
 
 from inforl_jax import parallel
 from inforl_jax.config import Config, ConfigError
-from inforl_jax.training import host_loop, make_learner, run_keys, select_device, write_config
-from inforl_jax.update import Hyper
+from inforl_jax.training import (
+  chunk_iterations,
+  host_loop,
+  make_learner,
+  run_keys,
+  select_device,
+  write_config,
+)
+from inforl_jax.update import Hyper, Learner
 
 SWEPT = ("posterior_weight", "learning_rate", "posterior_learning_rate", "entropy_cost")
 """Config fields a sweep may vary besides the seed (the traced fields of `Hyper`)."""
@@ -118,7 +125,7 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
 
   learner = make_learner(base)
   par = learner.parallel
-  chunk = min(base.log_every, base.num_iterations)
+  chunk = chunk_iterations(base)
 
   def init(key_init):
     return jax.vmap(learner.init)(key_init)
@@ -146,9 +153,10 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
   while True:
     init_fn, program = compiled_for(g)
     need = program_bytes(program)
-    if max_parallel or need is None or need <= memory_fraction * _available_bytes() or g == 1:
+    budget = memory_fraction * _available_bytes()
+    if max_parallel or need is None or need <= budget or g == 1:
       break
-    g = max(1, math.floor(g * memory_fraction * _available_bytes() / need))
+    g = max(1, math.floor(g * budget / need))
   groups = [list(range(i, min(i + g, len(points)))) for i in range(0, len(points), g)]
   if not quiet:
     print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
@@ -189,8 +197,10 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
       if evaluate and base.eval_episodes >= 0:
         from inforl_jax.evaluate import evaluate_run
         point_ts = jax.tree.map(lambda x, j=j: x[j], ts.replace(env_state=()))
-        ev = evaluate_run(run_dirs[i], learner=make_learner(points[i], data_parallel=False),
-                          ts=point_ts, quiet=True, episodes=base.eval_episodes or None)
+        # The point's own config (seed, lambda) with the grid's env and networks.
+        point_learner = Learner(points[i], learner.env, learner.networks, learner.prior)
+        ev = evaluate_run(run_dirs[i], learner=point_learner, ts=point_ts, quiet=True,
+                          episodes=base.eval_episodes or None)
         rows[-1]["evaluation"] = {k: v for k, v in ev["summary"].items()
                                   if isinstance(v, int | float)}
   if parallel.is_main_process():

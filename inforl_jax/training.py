@@ -147,7 +147,7 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
   placement = {} if par is None else {"in_shardings": (shardings, par.replicated),
                                        "out_shardings": (shardings, par.replicated)}
   run_chunk = jax.jit(lambda ts, k: learner.run(ts, k, Hyper.from_config(config),
-                                                _chunk(config)),
+                                                chunk_iterations(config)),
                       donate_argnums=0, **placement)
   ts, rows = host_loop(learner.config, lambda ts: run_chunk(ts, key_loop), ts, [run_dir],
                        batched=False, quiet=quiet, t_compile=t_compile)
@@ -174,12 +174,13 @@ def write_config(run_dir: str, config: Config) -> None:
       json.dump(config_to_json(config), f, indent=2)
 
 
-def _chunk(config: Config) -> int:
+def chunk_iterations(config: Config) -> int:
+  """Iterations per jitted chunk (one log row each)."""
   return min(config.log_every, config.num_iterations)
 
 
 def _total_iterations(config: Config) -> int:
-  chunk = _chunk(config)
+  chunk = chunk_iterations(config)
   return -(-config.num_iterations // chunk) * chunk
 
 
@@ -193,7 +194,7 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
   run directory (one per grid point when `batched`; extra leading entries of a padded grid
   have no directory) its metrics.jsonl/TensorBoard rows and checkpoints. Returns the final
   state and each point's last row."""
-  chunk = _chunk(config)
+  chunk = chunk_iterations(config)
   total_iters = _total_iterations(config)
   total_steps = total_iters * config.steps_per_iteration
   main = parallel.is_main_process()
