@@ -142,7 +142,7 @@ def bench_brax(env, cfg: inforl_jax.Config, iterations: int, epochs: int = 3) ->
           "sps_per_epoch": sps}
 
 
-def run_one(env_name: str, num_envs: int, args) -> dict:
+def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
   base = inforl_jax.config_for(env_name, "gpu" if jax.default_backend() == "gpu" else "cpu")
   cfg = base.replace(num_envs=num_envs, log_every=1)
   if args.batch_size:
@@ -173,6 +173,7 @@ def run_one(env_name: str, num_envs: int, args) -> dict:
     print(f"[{env_name} x{num_envs}] {phase}: {r.get('env_steps_per_s', float('nan')):,.0f} "
           f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
           + (f", {r['error']}" if "error" in r else ""), flush=True)
+    save(row)  # after every phase, so that a run killed at its time limit keeps what it measured
   sps = {p: row[p].get("env_steps_per_s") for p in phases}
   if sps.get("ours") and sps.get("brax"):
     row["ours_over_brax"] = sps["ours"] / sps["brax"]
@@ -255,11 +256,16 @@ def main(argv=None) -> int:
   os.makedirs(args.out, exist_ok=True)
   all_rows = []
   for env_name in args.env:
-    rows = [run_one(env_name, n, args) for n in sizes]
-    all_rows += rows
     tag = f"{env_name}_{meta['backend']}{('_' + args.tag) if args.tag else ''}"
-    with open(os.path.join(args.out, f"throughput_{tag}.json"), "w") as f:
-      json.dump({"meta": meta, "rows": rows}, f, indent=1)
+    rows: list[dict] = []
+
+    def save(row, rows=rows, tag=tag):
+      with open(os.path.join(args.out, f"throughput_{tag}.json"), "w") as f:
+        json.dump({"meta": meta, "rows": rows + [row]}, f, indent=1)
+
+    for n in sizes:
+      rows.append(run_one(env_name, n, args, save))
+    all_rows += rows
     if len(rows) > 1:
       plot_scaling(rows, os.path.join(args.out, f"scaling_{tag}.png"))
   print_table(all_rows)

@@ -7,13 +7,21 @@
     rows = inforl_jax.sweep(cfg, seeds=range(4), posterior_weight=[0.0, 1.0])  # one program
 """
 
-import envs_mjx  # noqa: F401  (sets the CPU XLA flags before jax starts)
-from inforl_jax.config import Config, ConfigError, preset
-from inforl_jax.evaluate import evaluate_run
-from inforl_jax.parallel import initialize_distributed
-from inforl_jax.sweep import sweep
-from inforl_jax.training import load, make_learner, make_train, select_device, train
-from inforl_jax.update import Hyper, TrainState
+import warnings
+
+# `python -m inforl_jax.sweep|evaluate|export` runs a module that this package has already
+# imported (its functions are re-exported below), which makes runpy warn; those modules only
+# define functions and run `main()` under `__main__`, so running them again is harmless.
+warnings.filterwarnings("ignore", category=RuntimeWarning,
+                        message=r"'inforl_jax\.\w+' found in sys.modules after import of package")
+
+import envs_mjx  # noqa: E402,F401  (sets the CPU XLA flags before jax starts)
+from inforl_jax.config import Config, ConfigError, preset  # noqa: E402
+from inforl_jax.evaluate import evaluate_run  # noqa: E402
+from inforl_jax.parallel import initialize_distributed  # noqa: E402
+from inforl_jax.sweep import sweep  # noqa: E402
+from inforl_jax.training import load, make_learner, make_train, select_device, train  # noqa: E402
+from inforl_jax.update import Hyper, TrainState  # noqa: E402
 
 
 def config_for(env: str, device: str = "auto", **overrides) -> Config:

@@ -287,7 +287,7 @@ def main(argv=None) -> int:
   from inforl_jax.cli import add_config_args, config_from_args
   from inforl_jax.logger import err
 
-  p = argparse.ArgumentParser(description="Sweep seeds x lambda x learning rates x entropy "
+  p = argparse.ArgumentParser(prog="python -m inforl_jax.sweep", description="Sweep seeds x lambda x learning rates x entropy "
                               "cost as one vmapped program; writes one run directory per point "
                               "and sweep.csv/json/png.")
   add_config_args(p)

@@ -12,7 +12,7 @@ trap 'for f in $LOGS/*.log; do echo "=== $f"; cat "$f"; done > "$OUT/logs.txt"' 
 sweep() {  # name timeout args...
   local name=$1 limit=$2; shift 2
   timeout "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
-    --checkpoint-every 25 "$@" > "$LOGS/$name.log" 2>&1
+    --checkpoint-every ${CKPT_EVERY:-10} "$@" > "$LOGS/$name.log" 2>&1
   echo "== $name rc=$?"; tail -6 "$LOGS/$name.log"
 }
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
@@ -34,18 +34,18 @@ PY
 }
 case "$1" in
   A)
-    sweep ant 230 --env ant_direction --posterior-weights 0 1 5 &
-    sweep walker 230 --env walker2d_speed --posterior-weights 0 1 5 &
+    sweep ant 220 --env ant_direction --total-steps 30000000 --posterior-weights 0 1 5 &
+    sweep walker 220 --env walker2d_speed --total-steps 30000000 --posterior-weights 0 1 5 &
     for n in 2 3 4; do
-      sweep fetch$n 230 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
+      sweep fetch$n 220 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
     done
     wait
     pack
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 100 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+    timeout 180 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
       --out "$OUT" > "$LOGS/bench.log" 2>&1
     echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
-    timeout 110 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
+    timeout 130 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
     echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
     ;;
   L)  # what fits a short lease: lambda 0 against one lambda, then our throughput against raw
