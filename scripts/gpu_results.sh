@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|L|B
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|M|L|B
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -47,6 +47,24 @@ case "$1" in
     echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
     timeout 130 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
     echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+    ;;
+  M)  # a ~8-minute call: the sweep measurement first (it is small), then short trainings of five
+      # envs, then the ant benchmark alone; what a cut-off call loses first is the benchmark
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 100 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
+    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=${MEM_FRACTION:-0.15}
+    sweep ant 180 --env ant_direction --total-steps 30000000 --posterior-weights 0 5 &
+    sweep walker 180 --env walker2d_speed --total-steps 30000000 --posterior-weights 0 5 &
+    for n in 2 3 4; do
+      sweep fetch$n 180 --env fetch_reach_${n}goal --total-steps 5000000 --posterior-weights 0 1 &
+    done
+    wait
+    pack
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 150 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+      --out "$OUT" > "$LOGS/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
     ;;
   L)  # what fits a short lease: lambda 0 against one lambda, then our throughput against raw
     sweep ant 170 --env ant_direction --posterior-weights 0 5 &
