@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|M|L|B
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|M|S|L|B
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -63,6 +63,14 @@ case "$1" in
     pack
     unset XLA_PYTHON_CLIENT_MEM_FRACTION
     timeout 150 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
+      --out "$OUT" > "$LOGS/bench.log" 2>&1
+    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    ;;
+  S)  # the two benchmarks alone, for a call of ~5 minutes
+    unset XLA_PYTHON_CLIENT_MEM_FRACTION
+    timeout 100 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
+    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+    timeout 170 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
       --out "$OUT" > "$LOGS/bench.log" 2>&1
     echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
     ;;
