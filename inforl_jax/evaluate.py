@@ -413,7 +413,8 @@ def _title(res: dict, what: str, episodes: str | None = None) -> str:
   r, s = res["run"], res["settings"]
   mode = "deterministic" if s["deterministic"] else "stochastic"
   episodes = episodes or f"{s['episodes_per_code']} {mode} episodes per code"
-  return (f"{r['env']} — {what}\nrun {r['run_name']}  (λ = {r['posterior_weight']:g}, "
+  # three short lines: long run names must not push the title past the figure's edge
+  return (f"{r['env']} — {what}\nrun {r['run_name']}\n(λ = {r['posterior_weight']:g}, "
           f"iteration {r['iteration']}, {episodes})")
 
 
