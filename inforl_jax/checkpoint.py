@@ -19,8 +19,6 @@ class CheckpointError(RuntimeError):
   """A checkpoint that is missing or cannot be read; the message says what to do."""
 
 
-
-
 PARAMS_ONLY = "PARAMS_ONLY"
 """Marker file in a checkpoints directory whose steps hold only the trained networks and
 observation statistics (`export.py`: small enough to commit; enough to evaluate, not to resume)."""

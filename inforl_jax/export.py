@@ -39,7 +39,8 @@ def main(argv=None) -> int:
   import argparse
 
   from inforl_jax.logger import err
-  p = argparse.ArgumentParser(prog="python -m inforl_jax.export", description=__doc__.split("\n\n")[0])
+  p = argparse.ArgumentParser(prog="python -m inforl_jax.export",
+                              description=__doc__.split("\n\n")[0])
   p.add_argument("src")
   p.add_argument("dst")
   p.add_argument("--no-eval", action="store_true", help="don't copy src/eval")

@@ -287,9 +287,10 @@ def main(argv=None) -> int:
   from inforl_jax.cli import add_config_args, config_from_args
   from inforl_jax.logger import err
 
-  p = argparse.ArgumentParser(prog="python -m inforl_jax.sweep", description="Sweep seeds x lambda x learning rates x entropy "
-                              "cost as one vmapped program; writes one run directory per point "
-                              "and sweep.csv/json/png.")
+  p = argparse.ArgumentParser(
+      prog="python -m inforl_jax.sweep",
+      description="Sweep seeds x lambda x learning rates x entropy cost as one vmapped program; "
+                  "writes one run directory per point and sweep.csv/json/png.")
   add_config_args(p)
   p.add_argument("--seeds", type=int, nargs="+", default=[0])
   p.add_argument("--posterior-weights", type=float, nargs="+", default=None)

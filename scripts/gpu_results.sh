@@ -15,6 +15,19 @@ sweep() {  # name timeout args...
     --checkpoint-every ${CKPT_EVERY:-10} "$@" > "$LOGS/$name.log" 2>&1
   echo "== $name rc=$?"; tail -6 "$LOGS/$name.log"
 }
+# Benchmarks run alone, with the whole GPU: no memory-fraction cap (a subshell keeps the export
+# for the trainings that may follow).
+bench() {  # timeout args... (benchmarks/throughput.py)
+  local limit=$1; shift
+  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+   timeout "$limit" python3 benchmarks/throughput.py --out "$OUT" "$@" > "$LOGS/bench.log" 2>&1)
+  echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+}
+svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
+  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+   timeout "$1" python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1)
+  echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+}
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
   python3 - <<'PY'
 import glob, os, shutil
@@ -41,19 +54,12 @@ case "$1" in
     done
     wait
     pack
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 180 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
-      --out "$OUT" > "$LOGS/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
-    timeout 130 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
-    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+    bench 180 --env ant_direction --num-envs 4096
+    svs 130
     ;;
   M)  # a ~8-minute call: the sweep measurement first (it is small), then short trainings of five
       # envs, then the ant benchmark alone; what a cut-off call loses first is the benchmark
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 100 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
-    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
-    export XLA_PYTHON_CLIENT_MEM_FRACTION=${MEM_FRACTION:-0.15}
+    svs 100
     sweep ant 180 --env ant_direction --total-steps 30000000 --posterior-weights 0 5 &
     sweep walker 180 --env walker2d_speed --total-steps 30000000 --posterior-weights 0 5 &
     for n in 2 3 4; do
@@ -61,18 +67,11 @@ case "$1" in
     done
     wait
     pack
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 150 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
-      --out "$OUT" > "$LOGS/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    bench 150 --env ant_direction --num-envs 4096
     ;;
   S)  # the two benchmarks alone, for a call of ~5 minutes
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 100 python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1
-    echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
-    timeout 170 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
-      --out "$OUT" > "$LOGS/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    svs 100
+    bench 170 --env ant_direction --num-envs 4096
     ;;
   L)  # what fits a short lease: lambda 0 against one lambda, then our throughput against raw
     sweep ant 170 --env ant_direction --posterior-weights 0 5 &
@@ -80,19 +79,13 @@ case "$1" in
     sweep fetch2 170 --env fetch_reach_2goal --total-steps 6000000 --posterior-weights 0 1 &
     wait
     pack
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 75 python3 benchmarks/throughput.py --env ant_direction --num-envs 4096 \
-      --skip brax ours0 --out "$OUT" > "$LOGS/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    bench 75 --env ant_direction --num-envs 4096 --skip brax ours0
     ;;
   B)
     sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
     wait
     pack
-    unset XLA_PYTHON_CLIENT_MEM_FRACTION
-    timeout 220 python3 benchmarks/throughput.py --env humanoid_speed fetch_reach_2goal \
-      --out "$OUT" > "$LOGS/bench.log" 2>&1
-    echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+    bench 220 --env humanoid_speed fetch_reach_2goal
     ;;
 esac
 ls -la "$OUT"
