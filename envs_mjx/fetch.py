@@ -30,6 +30,8 @@ from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import math as mjx_math
 from mujoco.mjx._src import solver as mjx_solver
 
+from envs_mjx._shapes import ShapeObservationSize
+
 XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "fetch_reach.xml")
 
 # Reset state: FetchReach's `_env_setup` (arm at qpos0 with the torso lift at 0, mocap target =
@@ -130,7 +132,7 @@ def _reset_pipeline_state(xml_path: str):
   )
 
 
-class FetchMultiGoalReach(PipelineEnv):
+class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
   """Fetch arm reaching any of `n_goals` fixed goals; reward = -distance to the nearest goal.
 
   Observation, float32 [6 + 6N]:

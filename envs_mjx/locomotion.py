@@ -24,6 +24,8 @@ from brax import math
 from brax.envs import ant, humanoid, walker2d
 from brax.envs.base import State
 
+from envs_mjx._shapes import ShapeObservationSize
+
 _F32 = jnp.float32
 
 
@@ -70,7 +72,7 @@ def speed_forward_reward(
   return jnp.where(_f32(x) - _f32(x_prev) > _f32(d_threshold), 1.0, 0.0).astype(_F32)
 
 
-class AntDirection(ant.Ant):
+class AntDirection(ShapeObservationSize, ant.Ant):
   """Brax Ant, rewarded for moving away from the origin in any planar direction (paper §4).
 
   Reward = `direction_forward_reward(torso_xy_prev, torso_xy, dt)` + healthy_reward − ctrl_cost
@@ -134,7 +136,7 @@ class AntDirection(ant.Ant):
     return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
 
 
-class Walker2dSpeed(walker2d.Walker2d):
+class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   """Brax Walker2d, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(x_prev, x, d_threshold)` + healthy_reward
@@ -214,7 +216,7 @@ class Walker2dSpeed(walker2d.Walker2d):
     return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
 
 
-class HumanoidSpeed(humanoid.Humanoid):
+class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
   """Brax Humanoid, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(com_x_prev, com_x, d_threshold)`

@@ -192,9 +192,10 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
                          [run_dirs[i] for i in idx], batched=True, quiet=quiet,
                          t_compile=t_compile if gi == 0 else t0, progress=progress)
     wall = time.time() - t0
+    stopped = any(r.get("stopped_early") for r in last)
     for j, i in enumerate(idx):
       rows.append(_row(points[i], varying, last[j], run_dirs[i], wall, len(idx), g))
-      if evaluate and base.eval_episodes >= 0:
+      if evaluate and base.eval_episodes >= 0 and not stopped:
         from inforl_jax.evaluate import evaluate_run
         point_ts = jax.tree.map(lambda x, j=j: x[j], ts.replace(env_state=()))
         # The point's own config (seed, lambda) with the grid's env and networks.
@@ -203,6 +204,8 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
                           episodes=base.eval_episodes or None)
         rows[-1]["evaluation"] = {k: v for k, v in ev["summary"].items()
                                   if isinstance(v, int | float)}
+    if stopped:  # SIGTERM: the table gets what ran; later chunks of the grid are not started
+      break
   if parallel.is_main_process():
     write_table(sweep_dir, rows, varying)
   return rows

@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import signal
+import threading
 import time
 
 import jax
@@ -153,7 +155,7 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
                        batched=False, quiet=quiet, t_compile=t_compile)
 
   summary = {"run_dir": run_dir, "final": rows[0]}
-  if evaluate and config.eval_episodes >= 0:
+  if evaluate and config.eval_episodes >= 0 and not rows[0].get("stopped_early"):
     from inforl_jax.evaluate import evaluate_run
     summary["evaluation"] = evaluate_run(run_dir, learner=learner, ts=ts, quiet=quiet,
                                          episodes=config.eval_episodes or None)
@@ -204,8 +206,9 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
   t_start = time.time()
   iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731
   last_ckpt = iteration(ts)
+  stop = _SigtermStop()
   try:
-    while iteration(ts) < total_iters:
+    while iteration(ts) < total_iters and not stop.requested:
       t0 = time.time()
       ts, metrics = step(ts)
       metrics = jax.device_get(metrics)
@@ -214,7 +217,7 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
       first = last[0] == {}
       if first and not quiet:
         print(f"compiled and ran the first chunk in {time.time() - t_compile:.1f}s", flush=True)
-      save = it - last_ckpt >= config.checkpoint_every or it >= total_iters
+      save = it - last_ckpt >= config.checkpoint_every or it >= total_iters or stop.requested
       for g in range(len(run_dirs)):
         row = chunk_row(_point(metrics, g if batched else None), it,
                         it * config.steps_per_iteration, chunk * config.steps_per_iteration / dt)
@@ -229,18 +232,50 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
         last_ckpt = it
       if progress is not None:
         progress(last, total_steps, dt)
+    if stop.requested and last_ckpt < iteration(ts):  # the signal came after this chunk's save
+      for g, m in enumerate(mngrs):
+        checkpoint.save(m, _point(ts.replace(env_state=()), g if batched else None))
   finally:
+    stop.restore()
     for log in logs:
       if log is not None:
         log.close()
     for m in mngrs:
       m.close()
+  stopped = stop.requested and iteration(ts) < total_iters
+  for row in last:
+    if stopped:
+      row["stopped_early"] = True
   if main:
     for d, row in zip(run_dirs, last, strict=True):
       write_run_info(d, {"wall_s": time.time() - t_start, "wall_s_with_compile":
                          time.time() - t_compile, "runs_trained_together": len(run_dirs) if batched else 1,
-                         "iteration": row.get("iteration"), "env_steps": row.get("env_steps")})
+                         "iteration": row.get("iteration"), "env_steps": row.get("env_steps"),
+                         "stopped_early": bool(row.get("stopped_early", False))})
+  if stopped and main and not quiet:
+    print(f"SIGTERM: stopped at iteration {iteration(ts)} of {total_iters} with a checkpoint; "
+          f"continue with --resume {run_dirs[0]}", flush=True)
   return ts, last
+
+
+class _SigtermStop:
+  """Turns SIGTERM (`timeout`, cluster preemption) into "finish this chunk, checkpoint, stop", so
+  that a run killed at its time limit keeps its last chunk, metrics and run_info. Only the main
+  thread can own signal handlers; elsewhere this does nothing."""
+
+  def __init__(self):
+    self.requested = False
+    self._previous = None
+    if threading.current_thread() is threading.main_thread():
+      self._previous = signal.signal(signal.SIGTERM, self._handle)
+
+  def _handle(self, signum, frame):
+    self.requested = True
+
+  def restore(self) -> None:
+    if self._previous is not None:
+      signal.signal(signal.SIGTERM, self._previous)
+      self._previous = None
 
 
 def write_run_info(run_dir: str, info: dict) -> None:

@@ -11,7 +11,7 @@ LOGS=/tmp/logs; mkdir -p $LOGS
 trap 'for f in $LOGS/*.log; do echo "=== $f"; cat "$f"; done > "$OUT/logs.txt"' EXIT
 sweep() {  # name timeout args...
   local name=$1 limit=$2; shift 2
-  timeout "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
+  timeout -k 40 "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
     --checkpoint-every ${CKPT_EVERY:-10} "$@" > "$LOGS/$name.log" 2>&1
   echo "== $name rc=$?"; tail -6 "$LOGS/$name.log"
 }
@@ -27,6 +27,17 @@ svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
    timeout "$1" python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1)
   echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
+}
+evalall() {  # timeout: evaluate every point of a previous call's tarball (.gpu_in/runs.tar.gz),
+             # one process per sweep in parallel; the evaluated points come back as one tarball
+  mkdir -p /tmp/ev && tar xzf .gpu_in/runs.tar.gz -C /tmp/ev || return
+  for sw in /tmp/ev/packed/*/; do
+    timeout "$1" bash -c 'for d in "$0"*/; do python3 -m inforl_jax.evaluate "$d" --quiet \
+      && echo "evaluated $d"; done' "$sw" > "$LOGS/eval_$(basename "$sw").log" 2>&1 &
+  done
+  wait
+  grep -h evaluated $LOGS/eval_*.log | wc -l
+  tar czf "$OUT/evaluated.tar.gz" -C /tmp/ev packed; ls -la "$OUT/evaluated.tar.gz"
 }
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
   python3 - <<'PY'
@@ -86,6 +97,27 @@ case "$1" in
     wait
     pack
     bench 220 --env humanoid_speed fetch_reach_2goal
+    ;;
+  C1)  # a 10-minute call: every env's trainings in parallel (each run as long as the call allows)
+    for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
+      set -- $e
+      sweep $1 490 --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
+    done
+    for n in 2 3 4; do
+      sweep fetch$n 490 --env fetch_reach_${n}goal --total-steps 20000000 --posterior-weights 0 1 &
+    done
+    wait
+    pack
+    ;;
+  C2)  # a 10-minute call of benchmarks alone: sweep vs separate, humanoid and Fetch against Brax,
+       # then the num_envs scaling of raw MJX against ours on ant
+    evalall 110
+    svs 150
+    bench 240 --env humanoid_speed fetch_reach_2goal
+    (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+     timeout 70 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
+       --tag scaling --skip brax ours0 --scaling 512 4096 16384 > "$LOGS/scaling.log" 2>&1)
+    echo "== scaling rc=$?"; tail -12 "$LOGS/scaling.log"
     ;;
 esac
 ls -la "$OUT"

@@ -1,7 +1,8 @@
 """Turn GPU sweep directories into `results/`: evaluate every point (on this machine), score it
 against the targets of the reproduction issue, export the best InfoRL point of each env to
 `results/<env>/` and its lambda = 0 twin to `results/<env>_lambda0/`, and write
-`results/summary.json` with every point's numbers (what was tried and what it gave).
+`results/summary.json` with every point's numbers (what was tried and what it gave); envs not
+made in this call keep their earlier entries there.
 
     python scripts/make_results.py RUNS_DIR [RUNS_DIR ...] [--episodes N] [--results results]
 
@@ -71,6 +72,7 @@ def main(argv=None) -> int:
   p.add_argument("--episodes", type=int, default=None, help="per code (evaluate's default)")
   p.add_argument("--results", default="results")
   p.add_argument("--force-eval", action="store_true")
+  p.add_argument("--envs", nargs="+", default=None, help="only these envs (default: all found)")
   args = p.parse_args(argv)
 
   points = sorted({os.path.dirname(c) for r in args.runs
@@ -80,6 +82,8 @@ def main(argv=None) -> int:
   for d in points:
     with open(os.path.join(d, "config.json")) as f:
       config = json.load(f)
+    if args.envs and config["env"] not in args.envs:
+      continue
     ev_path = os.path.join(d, "eval", "evaluation.json")
     if args.force_eval or not os.path.exists(ev_path):
       print(f"evaluating {d} ...", flush=True)
@@ -111,9 +115,19 @@ def main(argv=None) -> int:
       _export(best["dir"], os.path.join(args.results, env))
     if zero:
       _export(zero[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
-  with open(os.path.join(args.results, "summary.json"), "w") as f:
-    json.dump({"chosen": chosen, "points": [{k: v for k, v in r.items() if k != "dir"}
-                                           for r in table]}, f, indent=1)
+  # Envs not re-made now keep their earlier entries (e.g. another session's or machine's runs).
+  path = os.path.join(args.results, "summary.json")
+  made = {r["env"] for r in table}
+  old = {"chosen": {}, "points": []}
+  if os.path.exists(path):
+    with open(path) as f:
+      old = json.load(f)
+  chosen = {**{e: c for e, c in old["chosen"].items() if e not in made}, **chosen}
+  kept = [r for r in old["points"] if r["env"] not in made]
+  with open(path, "w") as f:
+    json.dump({"chosen": dict(sorted(chosen.items())),
+               "points": kept + [{k: v for k, v in r.items() if k != "dir"} for r in table]},
+              f, indent=1)
   print(f"wrote {args.results}/summary.json; chosen: {chosen}")
   return 0
 

@@ -143,3 +143,33 @@ def test_chunk_output_state_has_init_types_so_the_host_loop_compiles_once():
   if hasattr(run, "_cache_size"):
     run(ts1, jax.random.PRNGKey(2))
     assert run._cache_size() == 1
+
+
+def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, monkeypatch):
+  """`timeout` or a cluster preemption sends SIGTERM: the run finishes its chunk, checkpoints,
+  records that it stopped early, and `--resume` then completes it."""
+  import signal
+
+  from inforl_jax import training
+  real_row = training.chunk_row
+
+  def row_then_sigterm(metrics, it, *a, **k):
+    if it == 2:
+      os.kill(os.getpid(), signal.SIGTERM)
+    return real_row(metrics, it, *a, **k)
+
+  monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
+  cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4 * 5, checkpoint_every=100)
+  s = inforl_jax.train(cfg, quiet=True)
+  run = tmp_path / "r"
+  assert s["final"]["iteration"] == 2 and s["final"]["stopped_early"]
+  assert "evaluation" not in s  # a stopped run is not evaluated
+  assert checkpoint.latest_step(str(run / "checkpoints")) == 2
+  info = json.loads((run / "run_info.json").read_text())["sessions"][-1]
+  assert info["stopped_early"] and info["iteration"] == 2
+  assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler was put back
+
+  monkeypatch.setattr(training, "chunk_row", real_row)
+  s = inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
+  assert s["final"]["iteration"] == 5 and not s["final"].get("stopped_early")
+  assert checkpoint.latest_step(str(run / "checkpoints")) == 5
