@@ -3,9 +3,10 @@ every finished episode a fresh random initial state AND a fresh latent code.
 
 Brax's `AutoResetWrapper` restores the *first* state of each slot, so a code drawn at reset would
 stay fixed per slot forever. Here a pool of freshly sampled reset states (one per slot) is
-rebuilt at the start of every unroll and finished episodes restart from their slot's pool entry,
-with a new code drawn at the moment of the reset. (A slot whose episodes end twice within one
-unroll starts both from the same pool state, with different codes; unrolls are short.)
+rebuilt at the start of every training iteration and finished episodes restart from their slot's
+pool entry, with a new code drawn at the moment of the reset. (A slot whose episodes end twice
+within one iteration starts both from the same pool state, with different codes; an iteration
+is short against an episode.)
 
 Wrapper bookkeeping lives in `state.info` next to the env's own entries:
   code            `[B, code_size]` the code of the episode now running in each slot

@@ -43,14 +43,13 @@ ActFn = Callable[[jax.Array, jax.Array, jax.Array], tuple[jax.Array, jax.Array, 
 
 
 def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array, length: int,
-           split: Callable = lambda tree: tree) -> tuple[State, Transition]:
+           pool: State, split: Callable = lambda tree: tree) -> tuple[State, Transition]:
   """Steps all envs `length` times with `act`; returns the final state and `[T, B]` data.
 
-  The reset pool is drawn once at the start of the unroll (see `envs.py`). `split` marks the
-  env axis of a `[B, ...]` pytree as sharded over devices (identity on one device).
+  Slots whose episode ends restart from the same slot of `pool` (fresh reset states, see
+  `envs.py`) with a new code. `split` marks the env axis of a `[B, ...]` pytree as sharded over
+  devices (identity on one device).
   """
-  key_pool, key_steps = jax.random.split(key)
-  pool = split(env.fresh_states(key_pool, state.obs.shape[0]))
 
   def one_step(state: State, key_t: jax.Array):
     state = split(state)
@@ -60,7 +59,7 @@ def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array, length: i
     nxt, out = env.step(state, action, pool, key_reset)
     return nxt, _transition(state.obs, code, raw_action, action, log_prob, out)
 
-  return jax.lax.scan(one_step, state, jax.random.split(key_steps, length))
+  return jax.lax.scan(one_step, state, jax.random.split(key, length))
 
 
 def _transition(obs, code, raw_action, action, log_prob, out: StepOutput) -> Transition:

@@ -106,14 +106,21 @@ class Learner:
 
   # --- stages ----------------------------------------------------------------------------
   def rollout(self, ts: TrainState, key: jax.Array) -> tuple[State, Transition]:
-    """`num_unrolls` consecutive unrolls → data `[U, T, B, ...]`."""
+    """`num_unrolls` consecutive unrolls → data `[U, T, B, ...]`.
+
+    One pool of fresh reset states serves the whole iteration: a reset costs about a physics
+    step, so a pool per unroll (every 5 steps for ant) cost a few percent of the env time. A slot
+    that ends two episodes within one iteration restarts the second from the same state, with a
+    new code."""
     act = self.act_fn(ts.params, ts.obs_stats)
+    key_pool, key_unrolls = jax.random.split(key)
+    pool = self._split(self.env.fresh_states(key_pool, ts.env_state.obs.shape[0]))
 
     def one(env_state, key_u):
-      return unroll(self.env, env_state, act, key_u, self.config.unroll_length, self._split)
+      return unroll(self.env, env_state, act, key_u, self.config.unroll_length, pool, self._split)
 
     env_state, data = jax.lax.scan(one, ts.env_state,
-                                   jax.random.split(key, self.config.num_unrolls))
+                                   jax.random.split(key_unrolls, self.config.num_unrolls))
     return env_state, self._split(data, axis=2)
 
   def posterior_reward(self, post_params, obs_n: jax.Array, data: Transition):
