@@ -88,8 +88,11 @@ def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
           "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes()}
 
 
-def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int) -> dict:
-  """Env steps/s of our jitted chunk of `iterations` PPO+posterior iterations."""
+def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int,
+               stages: bool = False) -> dict:
+  """Env steps/s of our jitted chunk of `iterations` PPO+posterior iterations; with `stages`,
+  also the time of one iteration's rollout alone (the rest of the iteration is GAE, posterior
+  rewards and the minibatch epochs)."""
   learner = inforl_jax.make_learner(cfg)
   hyper = Hyper.from_config(learner.config)
   ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
@@ -105,9 +108,21 @@ def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int) -> dict:
   dt = time.perf_counter() - t0
   steps = repeats * iterations * cfg.steps_per_iteration
   per_call = dt / repeats
-  return {"env_steps_per_s": steps / dt, "compile_s": max(first - per_call, 0.0),
-          "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes(),
-          "final_policy_loss": float(np.asarray(metrics["policy_loss"])[-1])}
+  out = {"env_steps_per_s": steps / dt, "compile_s": max(first - per_call, 0.0),
+         "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes(),
+         "final_policy_loss": float(np.asarray(metrics["policy_loss"])[-1])}
+  if stages:
+    rollout = jax.jit(lambda ts, k: learner.rollout(ts, k)[1])  # all of it, so none is pruned
+    _block(rollout(ts, jax.random.PRNGKey(0)))
+    t0 = time.perf_counter()
+    for i in range(repeats):
+      r = rollout(ts, jax.random.PRNGKey(1 + i))
+    _block(r)
+    per_iteration = per_call / iterations
+    out["rollout_s_per_iteration"] = (time.perf_counter() - t0) / repeats
+    out["iteration_s"] = per_iteration
+    out["rollout_fraction"] = out["rollout_s_per_iteration"] / per_iteration
+  return out
 
 
 def bench_brax(env, cfg: inforl_jax.Config, iterations: int, epochs: int = 3) -> dict:
@@ -168,11 +183,13 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
     elif phase == "ours0":
       row[phase] = bench_ours(cfg.replace(posterior_weight=0.0), args.iterations, args.repeats)
     else:
-      row[phase] = bench_ours(cfg, args.iterations, args.repeats)
+      row[phase] = bench_ours(cfg, args.iterations, args.repeats, stages=True)
     r = row[phase]
     print(f"[{env_name} x{num_envs}] {phase}: {r.get('env_steps_per_s', float('nan')):,.0f} "
           f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
-          + (f", {r['error']}" if "error" in r else ""), flush=True)
+          + (f", {r['error']}" if "error" in r else "")
+          + (f"; rollout {r['rollout_fraction']:.0%} of an iteration" if "rollout_fraction" in r
+             else ""), flush=True)
     save(row)  # after every phase, so that a run killed at its time limit keeps what it measured
   sps = {p: row[p].get("env_steps_per_s") for p in phases}
   if sps.get("ours") and sps.get("brax"):

@@ -109,15 +109,16 @@ case "$1" in
     wait
     pack
     ;;
-  C2)  # a 10-minute call of benchmarks alone: sweep vs separate, humanoid and Fetch against Brax,
+  C2)  # a 7-minute call of benchmarks alone: sweep vs separate, humanoid and Fetch against Brax,
        # then the num_envs scaling of raw MJX against ours on ant
-    evalall 110
-    svs 150
-    bench 240 --env humanoid_speed fetch_reach_2goal
+       # (stage E evaluates a call's trainings on the GPU instead of this machine's CPU)
+    svs 140
+    bench 190 --env humanoid_speed fetch_reach_2goal
     (unset XLA_PYTHON_CLIENT_MEM_FRACTION
-     timeout 70 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
+     timeout 80 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
        --tag scaling --skip brax ours0 --scaling 512 4096 16384 > "$LOGS/scaling.log" 2>&1)
     echo "== scaling rc=$?"; tail -12 "$LOGS/scaling.log"
     ;;
+  E) evalall 150 ;;
 esac
 ls -la "$OUT"
