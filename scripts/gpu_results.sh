@@ -98,21 +98,22 @@ case "$1" in
     pack
     bench 220 --env humanoid_speed fetch_reach_2goal
     ;;
-  C1)  # a 10-minute call: every env's trainings in parallel (each run as long as the call allows)
+  C1)  # a 10-minute call: the sweep measurement alone, then every env's trainings in parallel,
+       # each as long as the call allows (TRAIN_S seconds, then SIGTERM: it checkpoints and stops)
+    svs 150
     for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
       set -- $e
-      sweep $1 490 --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
+      sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
     done
-    for n in 2 3 4; do
-      sweep fetch$n 490 --env fetch_reach_${n}goal --total-steps 20000000 --posterior-weights 0 1 &
+    for n in 3 4; do  # fetch_reach_2goal: trained on the CPU, results/fetch_reach_2goal
+      sweep fetch$n ${TRAIN_S:-360} --env fetch_reach_${n}goal --total-steps 20000000 --posterior-weights 0 1 &
     done
     wait
     pack
     ;;
-  C2)  # a 7-minute call of benchmarks alone: sweep vs separate, humanoid and Fetch against Brax,
+  C2)  # a 5-minute call of benchmarks alone: humanoid and Fetch against Brax,
        # then the num_envs scaling of raw MJX against ours on ant
        # (stage E evaluates a call's trainings on the GPU instead of this machine's CPU)
-    svs 140
     bench 190 --env humanoid_speed fetch_reach_2goal
     (unset XLA_PYTHON_CLIENT_MEM_FRACTION
      timeout 80 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
