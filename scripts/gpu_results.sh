@@ -105,7 +105,7 @@ case "$1" in
       set -- $e
       sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
     done
-    for n in 3 4; do  # fetch_reach_2goal: trained on the CPU, results/fetch_reach_2goal
+    for n in 4; do  # fetch_reach_2goal and 3goal: trained on the CPU (results/)
       sweep fetch$n ${TRAIN_S:-360} --env fetch_reach_${n}goal --total-steps 20000000 --posterior-weights 0 1 &
     done
     wait
