@@ -56,6 +56,13 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
 }
+benchmarks_c2() {
+  bench 190 --env humanoid_speed fetch_reach_2goal
+  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+   timeout 80 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
+     --tag scaling --skip brax ours0 --scaling 512 4096 16384 > "$LOGS/scaling.log" 2>&1)
+  echo "== scaling rc=$?"; tail -12 "$LOGS/scaling.log"
+}
 case "$1" in
   A)
     sweep ant 220 --env ant_direction --total-steps 30000000 --posterior-weights 0 1 5 &
@@ -111,14 +118,14 @@ case "$1" in
     wait
     pack
     ;;
-  C2)  # a 5-minute call of benchmarks alone: humanoid and Fetch against Brax,
-       # then the num_envs scaling of raw MJX against ours on ant
+  C2)  # a 5-minute call of benchmarks alone: humanoid and Fetch against Brax, then the num_envs
+       # scaling of raw MJX against ours on ant
        # (stage E evaluates a call's trainings on the GPU instead of this machine's CPU)
-    bench 190 --env humanoid_speed fetch_reach_2goal
-    (unset XLA_PYTHON_CLIENT_MEM_FRACTION
-     timeout 80 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
-       --tag scaling --skip brax ours0 --scaling 512 4096 16384 > "$LOGS/scaling.log" 2>&1)
-    echo "== scaling rc=$?"; tail -12 "$LOGS/scaling.log"
+    benchmarks_c2
+    ;;
+  D)  # a 7-minute call of the benchmarks alone: C1's sweep measurement, then C2
+    svs 140
+    benchmarks_c2
     ;;
   E) evalall 150 ;;
 esac
