@@ -243,8 +243,8 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
     for m in mngrs:
       m.close()
   stopped = stop.requested and iteration(ts) < total_iters
-  for row in last:
-    if stopped:
+  if stopped:
+    for row in last:
       row["stopped_early"] = True
   if main:
     for d, row in zip(run_dirs, last, strict=True):
