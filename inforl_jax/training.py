@@ -206,6 +206,11 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
   t_start = time.time()
   iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731
   last_ckpt = iteration(ts)
+
+  def save_all(ts):
+    for g, m in enumerate(mngrs):
+      checkpoint.save(m, _point(ts.replace(env_state=()), g if batched else None))
+
   stop = _SigtermStop()
   try:
     while iteration(ts) < total_iters and not stop.requested:
@@ -226,15 +231,13 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
         if logs[g] is not None:
           logs[g].log(row, total_steps)
         last[g] = row
-        if save:
-          checkpoint.save(mngrs[g], _point(ts.replace(env_state=()), g if batched else None))
       if save:
+        save_all(ts)
         last_ckpt = it
       if progress is not None:
         progress(last, total_steps, dt)
     if stop.requested and last_ckpt < iteration(ts):  # the signal came after this chunk's save
-      for g, m in enumerate(mngrs):
-        checkpoint.save(m, _point(ts.replace(env_state=()), g if batched else None))
+      save_all(ts)
   finally:
     stop.restore()
     for log in logs:

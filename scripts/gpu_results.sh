@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh A|M|S|L|B
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh C1|C2|S|E
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -20,7 +20,7 @@ sweep() {  # name timeout args...
 bench() {  # timeout args... (benchmarks/throughput.py)
   local limit=$1; shift
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
-   timeout "$limit" python3 benchmarks/throughput.py --out "$OUT" "$@" > "$LOGS/bench.log" 2>&1)
+   timeout "$limit" python3 benchmarks/throughput.py --out "$OUT" "$@" >> "$LOGS/bench.log" 2>&1)
   echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
 }
 svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
@@ -56,77 +56,24 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
 }
-benchmarks_c2() {
-  bench 190 --env humanoid_speed fetch_reach_2goal
-  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
-   timeout 80 python3 benchmarks/throughput.py --out "$OUT" --env ant_direction \
-     --tag scaling --skip brax ours0 --scaling 512 4096 16384 > "$LOGS/scaling.log" 2>&1)
-  echo "== scaling rc=$?"; tail -12 "$LOGS/scaling.log"
-}
 case "$1" in
-  A)
-    sweep ant 220 --env ant_direction --total-steps 30000000 --posterior-weights 0 1 5 &
-    sweep walker 220 --env walker2d_speed --total-steps 30000000 --posterior-weights 0 1 5 &
-    for n in 2 3 4; do
-      sweep fetch$n 220 --env fetch_reach_${n}goal --total-steps 6000000 --posterior-weights 0 1 &
-    done
-    wait
-    pack
-    bench 180 --env ant_direction --num-envs 4096
-    svs 130
-    ;;
-  M)  # a ~8-minute call: the sweep measurement first (it is small), then short trainings of five
-      # envs, then the ant benchmark alone; what a cut-off call loses first is the benchmark
-    svs 100
-    sweep ant 180 --env ant_direction --total-steps 30000000 --posterior-weights 0 5 &
-    sweep walker 180 --env walker2d_speed --total-steps 30000000 --posterior-weights 0 5 &
-    for n in 2 3 4; do
-      sweep fetch$n 180 --env fetch_reach_${n}goal --total-steps 5000000 --posterior-weights 0 1 &
-    done
-    wait
-    pack
-    bench 150 --env ant_direction --num-envs 4096
-    ;;
-  S)  # the two benchmarks alone, for a call of ~5 minutes
-    svs 100
-    bench 170 --env ant_direction --num-envs 4096
-    ;;
-  L)  # what fits a short lease: lambda 0 against one lambda, then our throughput against raw
-    sweep ant 170 --env ant_direction --posterior-weights 0 5 &
-    sweep walker 170 --env walker2d_speed --posterior-weights 0 5 &
-    sweep fetch2 170 --env fetch_reach_2goal --total-steps 6000000 --posterior-weights 0 1 &
-    wait
-    pack
-    bench 75 --env ant_direction --num-envs 4096 --skip brax ours0
-    ;;
-  B)
-    sweep humanoid 330 --env humanoid_speed --total-steps 60000000 --posterior-weights 0 3 &
-    wait
-    pack
-    bench 220 --env humanoid_speed fetch_reach_2goal
-    ;;
-  C1)  # a 10-minute call: the sweep measurement alone, then every env's trainings in parallel,
-       # each as long as the call allows (TRAIN_S seconds, then SIGTERM: it checkpoints and stops)
-    svs 150
+  C1)  # a 10-minute call: every env's trainings in parallel, each as long as the call allows
+       # (TRAIN_S seconds, then SIGTERM: it checkpoints and stops); fetch_reach_2goal and 3goal
+       # were trained on the CPU (results/)
     for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
       set -- $e
       sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
     done
-    for n in 4; do  # fetch_reach_2goal and 3goal: trained on the CPU (results/)
-      sweep fetch$n ${TRAIN_S:-360} --env fetch_reach_${n}goal --total-steps 20000000 --posterior-weights 0 1 &
-    done
+    sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 1 &
     wait
     pack
     ;;
   C2)  # a 5-minute call of benchmarks alone: humanoid and Fetch against Brax, then the num_envs
        # scaling of raw MJX against ours on ant
-       # (stage E evaluates a call's trainings on the GPU instead of this machine's CPU)
-    benchmarks_c2
+    bench 190 --env humanoid_speed fetch_reach_2goal
+    bench 80 --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
     ;;
-  D)  # a 7-minute call of the benchmarks alone: C1's sweep measurement, then C2
-    svs 140
-    benchmarks_c2
-    ;;
-  E) evalall 150 ;;
+  S) svs 140 ;;  # the sweep against separate runs (measured: benchmarks/results/gpu_h100/)
+  E) evalall 150 ;;  # evaluate a C1 call's points on the GPU instead of this machine's CPU
 esac
 ls -la "$OUT"
