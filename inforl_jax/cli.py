@@ -63,7 +63,10 @@ def config_from_args(args: argparse.Namespace):
           for f in dataclasses.fields(inforl_jax.Config) if getattr(args, f.name) is not None}
   env = user.pop("env", inforl_jax.Config.env)
   backend = inforl_jax.select_device(user.get("device", "auto"))
-  cfg = inforl_jax.config_for(env, backend, **user).resolved()
+  # `device` is both config_for's preset selector and a Config field: pass it once, as the field.
+  device = user.pop("device", None)
+  cfg = inforl_jax.config_for(env, backend, **user)
+  cfg = (cfg if device is None else cfg.replace(device=device)).resolved()
   if backend == "cpu":
     print(f"no GPU: using the reduced CPU preset for {env} ({cfg.num_envs} envs, "
           f"{cfg.total_steps:,} steps; pass --num-envs/--total-steps to change it)", flush=True)

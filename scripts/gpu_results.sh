@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh C1|C2|S|E
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -28,9 +28,11 @@ svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
    timeout "$1" python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1)
   echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
 }
-evalall() {  # timeout: evaluate every point of a previous call's tarball (.gpu_in/runs.tar.gz),
-             # one process per sweep in parallel; the evaluated points come back as one tarball
-  mkdir -p /tmp/ev && tar xzf .gpu_in/runs.tar.gz -C /tmp/ev || return
+evalall() {  # timeout: evaluate every packed point, one process per sweep in parallel; the points
+             # come from this machine's last pack (a warm machine) or a previous call's tarball
+             # (.gpu_in/runs.tar.gz); the evaluated points come back as one tarball
+  rm -rf /tmp/ev; mkdir -p /tmp/ev
+  if [ -d /tmp/packed ]; then cp -r /tmp/packed /tmp/ev/; else tar xzf .gpu_in/runs.tar.gz -C /tmp/ev || return; fi
   for sw in /tmp/ev/packed/*/; do
     timeout "$1" bash -c 'for d in "$0"*/; do python3 -m inforl_jax.evaluate "$d" --quiet \
       && echo "evaluated $d"; done' "$sw" > "$LOGS/eval_$(basename "$sw").log" 2>&1 &
@@ -39,7 +41,18 @@ evalall() {  # timeout: evaluate every point of a previous call's tarball (.gpu_
   grep -h evaluated $LOGS/eval_*.log | wc -l
   tar czf "$OUT/evaluated.tar.gz" -C /tmp/ev packed; ls -la "$OUT/evaluated.tar.gz"
 }
+resumeall() {  # timeout: continue every point of this machine's /tmp/runs (a warm machine) as its
+               # own process, each stopped by SIGTERM at the limit with a checkpoint
+  ls -d /tmp/runs/*/*/checkpoints > /dev/null 2>&1 || { echo "no /tmp/runs here (a fresh machine)"; return 1; }
+  for d in /tmp/runs/*/*/; do
+    timeout -k 40 "$1" python3 train.py --resume "$d" --quiet --no-eval \
+      > "$LOGS/resume_$(basename $(dirname $d))_$(basename $d).log" 2>&1 &
+  done
+  wait
+  for f in $LOGS/resume_*.log; do echo "== $(basename $f): $(tail -n1 $f)"; done
+}
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
+  rm -rf /tmp/packed  # a re-pack after R replaces the earlier export
   python3 - <<'PY'
 import glob, os, shutil
 from inforl_jax.export import export_run
@@ -56,7 +69,8 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
 }
-case "$1" in
+for stage in "$@"; do
+case "$stage" in
   C1)  # a 10-minute call: every env's trainings in parallel, each as long as the call allows
        # (TRAIN_S seconds, then SIGTERM: it checkpoints and stops); fetch_reach_2goal and 3goal
        # were trained on the CPU (results/)
@@ -73,7 +87,11 @@ case "$1" in
     bench 190 --env humanoid_speed fetch_reach_2goal
     bench 80 --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
     ;;
+  R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
+    resumeall ${TRAIN_S:-360} && pack
+    ;;
   S) svs 140 ;;  # the sweep against separate runs (measured: benchmarks/results/gpu_h100/)
-  E) evalall 150 ;;  # evaluate a C1 call's points on the GPU instead of this machine's CPU
+  E) evalall ${EVAL_S:-150} ;;  # evaluate packed points on the GPU instead of this machine's CPU
 esac
+done
 ls -la "$OUT"

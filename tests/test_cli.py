@@ -67,10 +67,12 @@ def test_cli_tiny_run_prints_progress(capsys, tmp_path):
       ["--env", "toy_point", "--num-envs", "8", "--batch-size", "8", "--num-minibatches", "2",
        "--unroll-length", "4", "--total-steps", "128", "--log-every", "2",
        "--policy-hidden", "16", "16", "--value-hidden", "16", "--posterior-hidden", "16",
-       "--out", str(tmp_path), "--run-name", "x", "--eval-episodes", "2"], capsys)
+       "--out", str(tmp_path), "--run-name", "x", "--eval-episodes", "2", "--device", "cpu"],
+      capsys)
   assert rc == 0, err
   lines = out.strip().splitlines()
   assert lines[0].startswith("no GPU: using the reduced CPU preset")
   assert any("steps/s" in ln and "ETA" in ln for ln in lines)
   cfg = json.loads((tmp_path / "x" / "config.json").read_text())
   assert cfg["policy_hidden"] == [16, 16] and cfg["num_envs"] == 8
+  assert cfg["device"] == "cpu"  # --device is also config_for's preset selector: passed once
