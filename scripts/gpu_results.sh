@@ -78,7 +78,12 @@ case "$stage" in
       set -- $e
       sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
     done
-    sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 1 &
+    # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
+    # told apart by the posterior from small differences of motion: try seeds and more action
+    # noise (entropy cost), with a lambda = 0 twin of seed 0
+    sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 1 \
+      --seeds 0 1 2 --entropy-costs 0.001 0.01 &
+    sweep fetch4_l0 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 &
     wait
     pack
     ;;
