@@ -76,6 +76,7 @@ case "$stage" in
        # were trained on the CPU (results/)
     for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
       set -- $e
+      case " ${SKIP:-} " in *" $1 "*) continue ;; esac  # SKIP="humanoid": a shorter call
       sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
     done
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
