@@ -75,9 +75,9 @@ case "$stage" in
        # (TRAIN_S seconds, then SIGTERM: it checkpoints and stops); fetch_reach_2goal and 3goal
        # were trained on the CPU (results/)
     for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
-      set -- $e
-      case " ${SKIP:-} " in *" $1 "*) continue ;; esac  # SKIP="humanoid": a shorter call
-      sweep $1 ${TRAIN_S:-360} --env $2 --total-steps 200000000 --posterior-weights ${@:3} &
+      read -r name env weights <<< "$e"
+      case " ${SKIP:-} " in *" $name "*) continue ;; esac  # SKIP="humanoid": a shorter call
+      sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
     done
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
     # told apart by the posterior from small differences of motion: try seeds and more action

@@ -90,14 +90,17 @@ def main(argv=None) -> int:
       evaluate_run(d, episodes=args.episodes, quiet=True)
     with open(ev_path) as f:
       ev = json.load(f)
-    info = {}
+    sessions = [{}]
     if os.path.exists(os.path.join(d, "run_info.json")):
       with open(os.path.join(d, "run_info.json")) as f:
-        info = json.load(f)["sessions"][-1]
+        sessions = json.load(f)["sessions"]
+    info = sessions[-1]
     row = {"env": config["env"], "point": os.path.relpath(d, os.path.dirname(os.path.dirname(d))),
            "posterior_weight": config["posterior_weight"], "seed": config["seed"],
            "env_steps": ev["run"]["env_steps"], "device": info.get("device"),
-           "train_wall_s": info.get("wall_s_with_compile"),
+           # a resumed run trained over several sessions (run_info appends one per session)
+           "train_wall_s": (sum(x["wall_s_with_compile"] for x in sessions)
+                            if all("wall_s_with_compile" in x for x in sessions) else None),
            "runs_trained_together": info.get("runs_trained_together"), "dir": d,
            **score(ev, config)}
     table.append(row)
