@@ -20,6 +20,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import mujoco
 from brax import math
 from brax.envs import ant, humanoid, walker2d
 from brax.envs.base import State
@@ -145,7 +146,8 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   pitch outside `healthy_angle_range`).
 
   `d_threshold` default 0.005 m per step = 0.625 m/s (speed = d_threshold / dt). Measured on this
-  env, 64 episodes per policy from Brax's reset noise, per-step torso dx while alive:
+  env (with Brax's Walker2d solver, before `fast_solver`), 64 episodes per policy from Brax's
+  reset noise, per-step torso dx while alive:
     * zero action (stands, then topples backward after ~105 steps): max dx 0.00007 m (0.008 m/s);
     * uniform random actions in [-1, 1] (falls in ~18 steps): max 0.00427 m (0.53 m/s), 99th
       percentile 0.0019 m;
@@ -162,20 +164,35 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
 
   Walker2d is planar (x–z), so the `y_position` metric is identically 0.
 
+  Solver: with the MJX backend the constraint solver gets the settings Brax already gives its MJX
+  Ant and Humanoid (Newton, 1 iteration, 4 line-search iterations, Euler damping off); Brax's
+  Walker2d keeps its XML's 4 iterations and MuJoCo's 50 line-search iterations. Measured on the
+  2-core CPU (64 envs, random actions): 1.6k → 18k env steps/s, and a zero-action episode still
+  topples after ~100 steps (104 against 102). `fast_solver=False` restores Brax's solver.
+
   Metrics (float32 scalars): Brax's `reward_forward` (the new forward reward, weighted),
   `reward_ctrl`, `reward_healthy`, `x_position` (torso), `x_velocity` (torso, m/s), plus
   `forward_reward` (= `reward_forward`) and `y_position` (0).
   """
 
-  def __init__(self, d_threshold: float = 0.005, backend: str = "mjx", **kwargs: Any):
+  def __init__(self, d_threshold: float = 0.005, backend: str = "mjx", fast_solver: bool = True,
+               **kwargs: Any):
     """Args:
     d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
     backend: Brax physics backend.
+    fast_solver: with `backend="mjx"`, Brax's MJX solver settings of Ant/Humanoid (see above).
     **kwargs: to `brax.envs.walker2d.Walker2d` (forward_reward_weight=1.0, ctrl_cost_weight=1e-3,
       healthy_reward=1.0, terminate_when_unhealthy=True, healthy_z_range=(0.8, 2.0),
       healthy_angle_range=(-1.0, 1.0), reset_noise_scale=5e-3, n_frames=4, ...).
     """
     super().__init__(backend=backend, **kwargs)
+    if backend == "mjx" and fast_solver:
+      self.sys = self.sys.tree_replace({
+          "opt.solver": mujoco.mjtSolver.mjSOL_NEWTON,
+          "opt.disableflags": mujoco.mjtDisableBit.mjDSBL_EULERDAMP,
+          "opt.iterations": 1,
+          "opt.ls_iterations": 4,
+      })
     self._d_threshold = d_threshold
 
   @property

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 R S E)
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 C3 R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -82,16 +82,25 @@ case "$stage" in
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
     # told apart by the posterior from small differences of motion: try seeds and more action
     # noise (entropy cost), with a lambda = 0 twin of seed 0
+    # (session 6: neither fetch sweep wrote a checkpoint within TRAIN_S=430 on the GPU; SKIP=fetch4
+    # leaves them out)
+    case " ${SKIP:-} " in *" fetch4 "*) ;; *)
     sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 1 \
       --seeds 0 1 2 --entropy-costs 0.001 0.01 &
     sweep fetch4_l0 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 &
+    esac
     wait
     pack
     ;;
-  C2)  # a 5-minute call of benchmarks alone: humanoid and Fetch against Brax, then the num_envs
-       # scaling of raw MJX against ours on ant
-    bench 190 --env humanoid_speed fetch_reach_2goal
-    bench 80 --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+  C2)  # benchmarks alone. Session 6 measured humanoid's four phases at 12 + 69 + 39 + 38 s of
+       # compiling plus the timed calls and ~20 s of start-up: 190 s cut off its InfoRL phase
+    bench 270 --env humanoid_speed
+    ;;
+  C3)  # Fetch against Brax (Fetch trainings did not write a first checkpoint in 430 s on the
+       # GPU in session 6: compile time unknown, hence its own limit), then the num_envs scaling
+       # of raw MJX against ours on ant (80 s reached only raw at 512 envs)
+    bench 240 --env fetch_reach_2goal
+    bench 200 --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
     resumeall ${TRAIN_S:-360} && pack

@@ -227,3 +227,20 @@ def _set(a, i, v):
   a = np.array(a)
   a[i] = v
   return a
+
+
+def test_walker_uses_brax_mjx_solver_settings():
+  """Walker2dSpeed's MJX solver is the one Brax gives its MJX Ant and Humanoid (11× faster on
+  CPU than Brax's Walker2d XML settings); `fast_solver=False` keeps Brax's Walker2d solver."""
+  import mujoco
+  from brax.envs import humanoid
+
+  from envs_mjx.locomotion import Walker2dSpeed
+
+  fast, brax_like = Walker2dSpeed().sys.opt, Walker2dSpeed(fast_solver=False).sys.opt
+  reference = humanoid.Humanoid(backend="mjx").sys.opt
+  for field in ("solver", "iterations", "ls_iterations", "disableflags"):
+    assert int(getattr(fast, field)) == int(getattr(reference, field)), field
+  assert (int(fast.iterations), int(fast.ls_iterations)) == (1, 4)
+  assert int(brax_like.iterations) == 4 and int(brax_like.ls_iterations) > 4
+  assert not int(brax_like.disableflags) & int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP)
