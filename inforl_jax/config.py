@@ -40,6 +40,11 @@ class Config:
   posterior_logprob_min: float = -10.0
   """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
   confident wrong posterior cannot produce unbounded negative rewards."""
+  posterior_input_noise: float = 0.0
+  """Std of Gaussian noise added to Q'(s, a)'s inputs (normalized observation and action), both
+  when Q' is trained and when it scores the rollout. Codes whose (s, a) differ by much less than
+  this look alike to Q', so only codes with clearly different behaviour earn the posterior
+  reward. 0 is the paper's Q'(s, a)."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -146,6 +151,9 @@ class Config:
       raise ConfigError(f"latent_dim must be >= 1 for continuous codes, got {self.latent_dim}")
     if self.latent == "categorical" and self.latent_dim < 2:
       raise ConfigError(f"latent_dim (categories K) must be >= 2, got {self.latent_dim}")
+    if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):
+      raise ConfigError("posterior_input_noise must be a finite number >= 0 (0 = no noise), got "
+                        f"{self.posterior_input_noise}")
     if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
       raise ConfigError(f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}")
     for name in ("num_envs", "unroll_length", "batch_size", "num_minibatches",

@@ -176,3 +176,25 @@ def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, m
   s = inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
   assert s["final"]["iteration"] == 5 and not s["final"].get("stopped_early")
   assert checkpoint.latest_step(str(run / "checkpoints")) == 5
+
+
+def test_posterior_input_noise_hides_the_code_from_the_posterior():
+  """Noise far larger than (s, a) reaches Q' both when it is trained and when it scores: on the
+  task where a noiseless Q' reads the code perfectly (test above), it stays at chance."""
+  cfg = toy_config(env="toy_cost", latent="categorical", latent_dim=2, num_envs=64,
+                   batch_size=64, num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
+                   total_steps=64 * 4 * 8 * 20, episode_length=50, entropy_cost=1e-3,
+                   learning_rate=1e-3, posterior_learning_rate=1e-3, posterior_input_noise=100.0)
+  _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+  m = jax.device_get(m)
+  assert np.all(np.isfinite(m["posterior_loss"]))
+  assert abs(m["posterior_accuracy_rollout"][-5:].mean() - 0.5) < 0.1
+  assert abs(m["posterior_accuracy"][-5:].mean() - 0.5) < 0.1
+  # log Q' + log 2: 0 at chance, log 2 = 0.69 for a Q' that reads the code; a noisy Q' is
+  # confidently wrong as often as right, so it scores below chance
+  assert m["reward_posterior"][-5:].mean() < 0.1
+
+
+def test_negative_posterior_input_noise_is_rejected():
+  with pytest.raises(inforl_jax.ConfigError, match="posterior_input_noise"):
+    toy_config(posterior_input_noise=-1.0).resolved()
