@@ -74,7 +74,9 @@ case "$stage" in
   C1)  # a 10-minute call: every env's trainings in parallel, each as long as the call allows
        # (TRAIN_S seconds, then SIGTERM: it checkpoints and stops); fetch_reach_2goal and 3goal
        # were trained on the CPU (results/)
-    for e in "ant ant_direction 0 1 5" "walker walker2d_speed 0 1 5" "humanoid humanoid_speed 0 3"; do
+    # lambda: the continuous posterior reward gains at most 1/12 per step against env rewards of
+    # ~6 per step, and in session 6 larger lambda steered more (results/NOTES.md), hence 20-50
+    for e in "ant ant_direction 0 5 20 50" "walker walker2d_speed 0 5 20" "humanoid humanoid_speed 0 10 30"; do
       read -r name env weights <<< "$e"
       case " ${SKIP:-} " in *" $name "*) continue ;; esac  # SKIP="humanoid": a shorter call
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &

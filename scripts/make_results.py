@@ -112,12 +112,16 @@ def main(argv=None) -> int:
     rows = [r for r in table if r["env"] == env]
     info = [r for r in rows if r["posterior_weight"] > 0]
     zero = [r for r in rows if r["posterior_weight"] == 0]
+    best = None
     if info:
       best = max(info, key=lambda r: (r["targets_met"], _primary(r)))
       chosen[env] = best["point"]
       _export(best["dir"], os.path.join(args.results, env))
-    if zero:
-      _export(zero[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
+    # the lambda = 0 twin comes from the chosen point's own sweep (same budget and device) if it
+    # has one
+    twins = [r for r in zero if best and os.path.dirname(r["dir"]) == os.path.dirname(best["dir"])]
+    if twins or zero:
+      _export((twins or zero)[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
   # Envs not re-made now keep their earlier entries (e.g. another session's or machine's runs).
   path = os.path.join(args.results, "summary.json")
   made = {r["env"] for r in table}
