@@ -9,6 +9,9 @@ nvidia-smi -L
 LOGS=/tmp/logs; mkdir -p $LOGS
 # $OUT takes at most 8 files: logs go into one, runs into one tarball.
 trap 'for f in $LOGS/*.log; do echo "=== $f"; cat "$f"; done > "$OUT/logs.txt"' EXIT
+skipped() {  # name: listed in $SKIP (e.g. SKIP="humanoid fetch4" for a shorter call)
+  case " ${SKIP:-} " in *" $1 "*) return 0 ;; esac; return 1
+}
 sweep() {  # name timeout args...
   local name=$1 limit=$2; shift 2
   timeout -k 40 "$limit" python3 -m inforl_jax.sweep --out /tmp/runs --name "$name" --quiet \
@@ -78,7 +81,7 @@ case "$stage" in
     # ~6 per step, and in session 6 larger lambda steered more (results/NOTES.md), hence 20-50
     for e in "ant ant_direction 0 5 20 50" "walker walker2d_speed 0 5 20" "humanoid humanoid_speed 0 10 30"; do
       read -r name env weights <<< "$e"
-      case " ${SKIP:-} " in *" $name "*) continue ;; esac  # SKIP="humanoid": a shorter call
+      skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
     done
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
@@ -86,11 +89,11 @@ case "$stage" in
     # noise (entropy cost), with a lambda = 0 twin of seed 0
     # (session 6: neither fetch sweep wrote a checkpoint within TRAIN_S=430 on the GPU; SKIP=fetch4
     # leaves them out)
-    case " ${SKIP:-} " in *" fetch4 "*) ;; *)
-    sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 1 \
-      --seeds 0 1 2 --entropy-costs 0.001 0.01 &
-    sweep fetch4_l0 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 &
-    esac
+    if ! skipped fetch4; then
+      sweep fetch4 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 1 \
+        --seeds 0 1 2 --entropy-costs 0.001 0.01 &
+      sweep fetch4_l0 ${TRAIN_S:-360} --env fetch_reach_4goal --total-steps 20000000 --posterior-weights 0 &
+    fi
     wait
     pack
     ;;
