@@ -92,6 +92,16 @@ class Config:
   posterior_hidden: tuple[int, ...] = (256, 256)
   """Hidden layer sizes of the posterior Q'(s, a) (paper: 2 x 256)."""
 
+  # --- speed (same algorithm; see benchmarks/update_path.py) ----------------------------
+  minibatch_unroll: int = 1
+  """Minibatch updates per loop step of the scan over minibatches (`lax.scan(unroll=...)`):
+  more gives XLA fewer, longer loop bodies to launch on a GPU, at a longer compile. The updates
+  and their results are the same."""
+  flat_optimizer: bool = False
+  """Run each Adam (policy+value, posterior) on its parameters raveled into one vector
+  (`optax.flatten`), so an update is a few large kernels instead of a few per weight array. Same
+  update rule; floating-point sums may differ in the last bits."""
+
   # --- run --------------------------------------------------------------------------------
   seed: int = 0
   """PRNG seed; the same seed gives the same run on the same device."""
@@ -157,7 +167,8 @@ class Config:
     if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
       raise ConfigError(f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}")
     for name in ("num_envs", "unroll_length", "batch_size", "num_minibatches",
-                 "num_updates_per_batch", "episode_length", "log_every", "checkpoint_every"):
+                 "num_updates_per_batch", "episode_length", "log_every", "checkpoint_every",
+                 "minibatch_unroll"):
       if getattr(self, name) < 1:
         raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
     if self.total_steps < 1:

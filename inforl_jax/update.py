@@ -54,9 +54,10 @@ class TrainState:
   """Iterations completed `[]` int32."""
 
 
-def make_optimizer(max_grad_norm: float) -> optax.GradientTransformation:
+def make_optimizer(max_grad_norm: float, flat: bool = False) -> optax.GradientTransformation:
   # The step size is applied outside (see `_apply`) so it can be a traced sweep value.
-  return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.scale_by_adam())
+  opt = optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.scale_by_adam())
+  return optax.flatten(opt) if flat else opt
 
 
 def _apply(params, updates, lr):
@@ -73,7 +74,7 @@ class Learner:
     self.networks = networks
     self.prior = prior
     self.parallel = parallel
-    self.optimizer = make_optimizer(config.max_grad_norm)
+    self.optimizer = make_optimizer(config.max_grad_norm, config.flat_optimizer)
 
   def _split(self, tree, axis: int = 0):
     """Marks the env/segment axis as split over devices (a no-op on one device)."""
@@ -172,7 +173,8 @@ class Learner:
       return jnp.swapaxes(x, 1, 2)  # [M, T, batch_size, ...]: time-major for GAE
 
     mbs = self._split(jax.tree.map(to_minibatches, batch), axis=2)
-    return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs)
+    return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs,
+                        unroll=min(c.minibatch_unroll, c.num_minibatches))
 
   # --- the iteration ---------------------------------------------------------------------
   def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:

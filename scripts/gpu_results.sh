@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 C3 R S E)
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 C3 U R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -25,6 +25,12 @@ bench() {  # timeout args... (benchmarks/throughput.py)
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
    timeout "$limit" python3 benchmarks/throughput.py --out "$OUT" "$@" >> "$LOGS/bench.log" 2>&1)
   echo "== bench rc=$?"; tail -8 "$LOGS/bench.log"
+}
+update_path() {  # timeout args... (benchmarks/update_path.py: one fresh process per variant)
+  local limit=$1; shift
+  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+   timeout "$limit" python3 benchmarks/update_path.py --out "$OUT" "$@" > "$LOGS/update_path.log" 2>&1)
+  echo "== update_path rc=$?"; tail -7 "$LOGS/update_path.log"
 }
 svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
@@ -104,8 +110,12 @@ case "$stage" in
   C3)  # Fetch against Brax (Fetch trainings did not write a first checkpoint in 430 s on the
        # GPU in session 6: compile time unknown, hence its own limit), then the num_envs scaling
        # of raw MJX against ours on ant (80 s reached only raw at 512 envs)
-    bench 240 --env fetch_reach_2goal
-    bench 200 --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+    bench ${FETCH_S:-240} --env fetch_reach_2goal
+    bench ${SCALING_S:-200} --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+    ;;
+  U)  # the update path's speed options on ant (4 variants, ~55 s each: 20 s start, 28 s compile)
+    update_path ${UPDATE_S:-240} --env ant_direction --variant-timeout 80 \
+      --variants baseline unroll8_flat cmdbuf cmdbuf_unroll8_flat
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
     resumeall ${TRAIN_S:-360} && pack
