@@ -216,7 +216,7 @@ def print_table(rows: list[dict]) -> None:
           f"{g('brax', 'compile_s'):12.1f} {peak / 2**20:9.0f}")
 
 
-def plot_scaling(rows: list[dict], path: str) -> None:
+def plot_scaling(rows: list[dict], path: str, device: str) -> None:
   import matplotlib
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
@@ -231,7 +231,7 @@ def plot_scaling(rows: list[dict], path: str) -> None:
   ax.set_yscale("log")
   ax.set_xlabel("parallel envs")
   ax.set_ylabel("env steps / s (after compile)")
-  ax.set_title(f"{rows[0]['env']} on {jax.devices()[0].device_kind}")
+  ax.set_title(f"{rows[0]['env']} on {device}")
   ax.grid(True, which="both", alpha=0.3)
   ax.legend()
   fig.tight_layout()
@@ -253,7 +253,24 @@ def main(argv=None) -> int:
                  help="CI-sized run: 64 envs, small batch, 1 iteration per call")
   p.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
   p.add_argument("--tag", default="", help="suffix for the result file names")
+  p.add_argument("--plot-from", metavar="JSON", default=None,
+                 help="only redraw the scaling plot (next to JSON) from a saved result, e.g. one "
+                      "whose run was cut off before its own plot")
   args = p.parse_args(argv)
+  if args.plot_from:
+    with open(args.plot_from) as f:
+      saved = json.load(f)
+    rows = [r for r in saved["rows"] if any("env_steps_per_s" in r.get(k, {}) for k in ("raw", "ours"))]
+    for r in rows:  # the ratios of a row are written when its last phase ends
+      sps = {k: r[k].get("env_steps_per_s") for k in ("raw", "brax", "ours") if k in r}
+      if sps.get("ours") and sps.get("raw"):
+        r.setdefault("ours_over_raw", sps["ours"] / sps["raw"])
+      if sps.get("ours") and sps.get("brax"):
+        r.setdefault("ours_over_brax", sps["ours"] / sps["brax"])
+    name = os.path.basename(args.plot_from).replace("throughput_", "scaling_").replace(".json", ".png")
+    plot_scaling(rows, os.path.join(os.path.dirname(args.plot_from), name), saved["meta"]["device"])
+    print_table(rows)
+    return 0
   if args.cpu_small:
     args.num_envs = args.num_envs or [64]
     args.batch_size = args.batch_size or 64
@@ -284,7 +301,7 @@ def main(argv=None) -> int:
       rows.append(run_one(env_name, n, args, save))
     all_rows += rows
     if len(rows) > 1:
-      plot_scaling(rows, os.path.join(args.out, f"scaling_{tag}.png"))
+      plot_scaling(rows, os.path.join(args.out, f"scaling_{tag}.png"), meta["device"])
   print_table(all_rows)
   return 0
 

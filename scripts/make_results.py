@@ -1,8 +1,8 @@
 """Turn GPU sweep directories into `results/`: evaluate every point (on this machine), score it
 against the targets of the reproduction issue, export the best InfoRL point of each env to
 `results/<env>/` and its lambda = 0 twin to `results/<env>_lambda0/`, and write
-`results/summary.json` with every point's numbers (what was tried and what it gave); envs not
-made in this call keep their earlier entries there.
+`results/summary.json` with every point's numbers (what was tried and what it gave); earlier
+entries stay there, and envs not made in this call keep their chosen point.
 
     python scripts/make_results.py RUNS_DIR [RUNS_DIR ...] [--episodes N] [--results results]
 
@@ -73,6 +73,9 @@ def main(argv=None) -> int:
   p.add_argument("--results", default="results")
   p.add_argument("--force-eval", action="store_true")
   p.add_argument("--envs", nargs="+", default=None, help="only these envs (default: all found)")
+  p.add_argument("--record-only", nargs="+", default=[], metavar="ENV",
+                 help="score these envs' points into summary.json but keep their shipped "
+                      "results/<env>/ (for runs that did not beat it)")
   args = p.parse_args(argv)
 
   points = sorted({os.path.dirname(c) for r in args.runs
@@ -108,7 +111,7 @@ def main(argv=None) -> int:
 
   os.makedirs(args.results, exist_ok=True)
   chosen = {}
-  for env in sorted({r["env"] for r in table}):
+  for env in sorted({r["env"] for r in table} - set(args.record_only)):
     rows = [r for r in table if r["env"] == env]
     info = [r for r in rows if r["posterior_weight"] > 0]
     zero = [r for r in rows if r["posterior_weight"] == 0]
@@ -122,15 +125,17 @@ def main(argv=None) -> int:
     twins = [r for r in zero if best and os.path.dirname(r["dir"]) == os.path.dirname(best["dir"])]
     if twins or zero:
       _export((twins or zero)[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
-  # Envs not re-made now keep their earlier entries (e.g. another session's or machine's runs).
+  # Earlier entries are kept (other sessions' or machines' runs, the record of what was tried),
+  # except those of a point evaluated again now; envs not re-made keep their chosen point.
   path = os.path.join(args.results, "summary.json")
-  made = {r["env"] for r in table}
+  made = {r["env"] for r in table} - set(args.record_only)
   old = {"chosen": {}, "points": []}
   if os.path.exists(path):
     with open(path) as f:
       old = json.load(f)
   chosen = {**{e: c for e, c in old["chosen"].items() if e not in made}, **chosen}
-  kept = [r for r in old["points"] if r["env"] not in made]
+  same = {(r["env"], r["point"], r["env_steps"]) for r in table}
+  kept = [r for r in old["points"] if (r["env"], r["point"], r["env_steps"]) not in same]
   with open(path, "w") as f:
     json.dump({"chosen": dict(sorted(chosen.items())),
                "points": kept + [{k: v for k, v in r.items() if k != "dir"} for r in table]},
