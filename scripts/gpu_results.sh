@@ -84,11 +84,17 @@ case "$stage" in
        # (TRAIN_S seconds, then SIGTERM: it checkpoints and stops); fetch_reach_2goal and 3goal
        # were trained on the CPU (results/)
     # lambda: the continuous posterior reward gains at most 1/12 per step against env rewards of
-    # ~6 per step, and in session 6 larger lambda steered more (results/NOTES.md), hence 20-50
-    for e in "ant ant_direction 0 5 20 50" "walker walker2d_speed 0 5 20" "humanoid humanoid_speed 0 10 30"; do
+    # ~6 per step. Session 7 (results/NOTES.md): lambda 20 was best for ant and walker, 50 worse
+    # for ant; humanoid at 33-39M steps had barely begun to walk, so it keeps session 6's best
+    # lambda 3 next to 30 and needs R for budget. ant_noise: posterior input noise (static, hence
+    # its own sweep), which on fetch_reach_4goal made Q' need clearly different behaviour.
+    for e in "ant ant_direction 0 20" "ant_noise ant_direction 20" "walker walker2d_speed 0 20 50" \
+             "humanoid humanoid_speed 0 3 30"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
-      sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
+      extra=(); [ $name = ant_noise ] && extra=(--posterior-input-noise 0.5)
+      sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights \
+        "${extra[@]}" &
     done
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
     # told apart by the posterior from small differences of motion: try seeds and more action
@@ -110,7 +116,9 @@ case "$stage" in
   C3)  # Fetch against Brax (Fetch trainings did not write a first checkpoint in 430 s on the
        # GPU in session 6: compile time unknown, hence its own limit), then the num_envs scaling
        # of raw MJX against ours on ant (80 s reached only raw at 512 envs)
-    bench ${FETCH_S:-240} --env fetch_reach_2goal
+    # (session 7, H200: raw 23 s and Brax 76 s of compiling plus ~40 s of timed epochs took the
+    # 150 s given; the ours phases need about as long again)
+    bench ${FETCH_S:-330} --env fetch_reach_2goal
     bench ${SCALING_S:-200} --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
     ;;
   U)  # the update path's speed options on ant (4 variants, ~55 s each: 20 s start, 28 s compile)
