@@ -191,13 +191,18 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
           + (f"; rollout {r['rollout_fraction']:.0%} of an iteration" if "rollout_fraction" in r
              else ""), flush=True)
     save(row)  # after every phase, so that a run killed at its time limit keeps what it measured
-  sps = {p: row[p].get("env_steps_per_s") for p in phases}
+  add_ratios(row)
+  return row
+
+
+def add_ratios(row: dict) -> None:
+  """ours/brax, ours0/brax and ours/raw for the phases of `row` that were measured."""
+  sps = {p: row[p].get("env_steps_per_s") for p in ("raw", "brax", "ours0", "ours") if p in row}
   if sps.get("ours") and sps.get("brax"):
     row["ours_over_brax"] = sps["ours"] / sps["brax"]
     row["ours0_over_brax"] = sps.get("ours0", float("nan")) / sps["brax"]
   if sps.get("ours") and sps.get("raw"):
     row["ours_over_raw"] = sps["ours"] / sps["raw"]
-  return row
 
 
 def print_table(rows: list[dict]) -> None:
@@ -261,12 +266,8 @@ def main(argv=None) -> int:
     with open(args.plot_from) as f:
       saved = json.load(f)
     rows = [r for r in saved["rows"] if any("env_steps_per_s" in r.get(k, {}) for k in ("raw", "ours"))]
-    for r in rows:  # the ratios of a row are written when its last phase ends
-      sps = {k: r[k].get("env_steps_per_s") for k in ("raw", "brax", "ours") if k in r}
-      if sps.get("ours") and sps.get("raw"):
-        r.setdefault("ours_over_raw", sps["ours"] / sps["raw"])
-      if sps.get("ours") and sps.get("brax"):
-        r.setdefault("ours_over_brax", sps["ours"] / sps["brax"])
+    for r in rows:  # a row's ratios are written only when its last phase ends
+      add_ratios(r)
     name = os.path.basename(args.plot_from).replace("throughput_", "scaling_").replace(".json", ".png")
     plot_scaling(rows, os.path.join(os.path.dirname(args.plot_from), name), saved["meta"]["device"])
     print_table(rows)

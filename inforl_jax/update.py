@@ -124,6 +124,14 @@ class Learner:
                                    jax.random.split(key_unrolls, self.config.num_unrolls))
     return env_state, self._split(data, axis=2)
 
+  def _split_keys(self, key: jax.Array, n: int) -> tuple[jax.Array, jax.Array | None]:
+    """`n` keys, plus one for `posterior_input_noise` (None without noise). The extra key is
+    split off only when noise is on, so runs without it keep their key stream."""
+    if self.config.posterior_input_noise:
+      keys = jax.random.split(key, n + 1)
+      return keys[:n], keys[n]
+    return jax.random.split(key, n), None
+
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):
     """Q'(s, a)'s inputs, with `posterior_input_noise` added when it is > 0 (`key` unused, and
     may be None, when it is 0)."""
@@ -145,8 +153,7 @@ class Learner:
     """One minibatch: a PPO step and a posterior step. `mb` leaves are `[T, batch_size, ...]`."""
     params, opt_state, post_params, post_opt_state, key = carry
     c = self.config
-    # The noise key is split off only when noise is on, so runs without it keep their key stream.
-    key, key_loss, *key_noise = jax.random.split(key, 3 if c.posterior_input_noise else 2)
+    (key, key_loss), key_noise = self._split_keys(key, 2)
     (_, m), grads = jax.value_and_grad(losses.ppo_loss, has_aux=True)(
         params, self.networks, self.prior, mb["obs_n"], mb["next_obs_n"], mb["data"],
         mb["rewards"], key_loss, discount=c.discounting, gae_lambda=c.gae_lambda,
@@ -155,8 +162,7 @@ class Learner:
     updates, opt_state = self.optimizer.update(grads, opt_state)
     params = _apply(params, updates, hyper.learning_rate)
 
-    obs_q, act_q = self.posterior_inputs(key_noise[0] if key_noise else None, mb["obs_n"],
-                                         mb["data"].action)
+    obs_q, act_q = self.posterior_inputs(key_noise, mb["obs_n"], mb["data"].action)
     (_, pm), pgrads = jax.value_and_grad(losses.posterior_loss, has_aux=True)(
         post_params, self.networks, self.prior, obs_q, act_q, mb["data"].code)
     pupdates, post_opt_state = self.optimizer.update(pgrads, post_opt_state)
@@ -179,15 +185,13 @@ class Learner:
   # --- the iteration ---------------------------------------------------------------------
   def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
     c = self.config
-    key_roll, key_sgd, key_epochs, *key_noise = jax.random.split(
-        key, 4 if c.posterior_input_noise else 3)
+    (key_roll, key_sgd, key_epochs), key_noise = self._split_keys(key, 3)
     env_state, data = self.rollout(ts, key_roll)  # [U, T, B, ...]
 
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
-    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_n, data,
-                                             key_noise[0] if key_noise else None)
+    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_n, data, key_noise)
     rewards = (data.reward + hyper.posterior_weight * r_post) * c.reward_scaling
 
     def segments(x):  # [U, T, B, ...] -> [B * U, T, ...]

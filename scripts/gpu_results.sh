@@ -88,13 +88,12 @@ case "$stage" in
     # for ant; humanoid at 33-39M steps had barely begun to walk, so it keeps session 6's best
     # lambda 3 next to 30 and needs R for budget. ant_noise: posterior input noise (static, hence
     # its own sweep), which on fetch_reach_4goal made Q' need clearly different behaviour.
-    for e in "ant ant_direction 0 20" "ant_noise ant_direction 20" "walker walker2d_speed 0 20 50" \
-             "humanoid humanoid_speed 0 3 30"; do
+    # Each entry: name env weights [more sweep flags].
+    for e in "ant ant_direction 0 20" "ant_noise ant_direction 20 --posterior-input-noise 0.5" \
+             "walker walker2d_speed 0 20 50" "humanoid humanoid_speed 0 3 30"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
-      extra=(); [ $name = ant_noise ] && extra=(--posterior-input-noise 0.5)
-      sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights \
-        "${extra[@]}" &
+      sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
     done
     # fetch_reach_4goal on the CPU (lambda 1) split its codes into two pairs of goals, each pair
     # told apart by the posterior from small differences of motion: try seeds and more action
