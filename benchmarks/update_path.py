@@ -13,6 +13,9 @@ after another on the same device:
   cmdbuf          the defaults with XLA's command buffers (CUDA graphs) also for while loops
                   and conditionals (XLA_FLAGS, GPU only)
   cmdbuf_unroll8_flat   command buffers plus both options
+  bf16            network_dtype=bfloat16: the MLPs' matmuls and activations in bfloat16 (half
+                  the bytes of every activation the updates read and write)
+  bf16_unroll8_flat     bfloat16 plus both options
 
 Each variant reports env steps/s, compile time, and one iteration split into rollout and the
 rest; the table gives every variant's speed relative to `baseline` measured in this run.
@@ -41,6 +44,9 @@ VARIANTS = {  # name -> (Config overrides, use command buffers for loops)
     "unroll8_flat": ({"minibatch_unroll": 8, "flat_optimizer": True}, False),
     "cmdbuf": ({}, True),
     "cmdbuf_unroll8_flat": ({"minibatch_unroll": 8, "flat_optimizer": True}, True),
+    "bf16": ({"network_dtype": "bfloat16"}, False),
+    "bf16_unroll8_flat": ({"network_dtype": "bfloat16", "minibatch_unroll": 8,
+                           "flat_optimizer": True}, False),
 }
 # XLA:GPU's command buffer kinds; WHILE and CONDITIONAL put whole loops into one CUDA graph.
 CMDBUF_FLAG = ("--xla_gpu_enable_command_buffer="
@@ -70,7 +76,7 @@ def child(args) -> int:
   r["backend"] = jax.default_backend()
   r["config"] = {k: getattr(cfg, k) for k in ("env", "num_envs", "batch_size", "num_minibatches",
                                              "num_updates_per_batch", "unroll_length",
-                                             "minibatch_unroll", "flat_optimizer")}
+                                             "minibatch_unroll", "flat_optimizer", "network_dtype")}
   with open(args.child, "w") as f:
     json.dump(r, f)
   return 0

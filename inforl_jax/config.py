@@ -15,6 +15,7 @@ from typing import Any
 import envs_mjx
 
 LATENT_TYPES = ("continuous", "categorical")
+NETWORK_DTYPES = ("float32", "bfloat16")
 
 
 class ConfigError(ValueError):
@@ -102,6 +103,11 @@ class Config:
   (`optax.flatten`), so an update is a few large kernels instead of a few per weight array. Same
   update rule; floating-point sums may differ in the last bits."""
 
+  network_dtype: str = "float32"
+  """Compute dtype of the three MLPs' matmuls and activations: `float32` or `bfloat16` (half
+  the bytes per activation; parameters, optimizer, log-probs and losses stay float32). Not the
+  same arithmetic: bfloat16 keeps 8 bits of mantissa."""
+
   # --- run --------------------------------------------------------------------------------
   seed: int = 0
   """PRNG seed; the same seed gives the same run on the same device."""
@@ -185,6 +191,8 @@ class Config:
         raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
     if not 0 < self.discounting <= 1 or not 0 <= self.gae_lambda <= 1:
       raise ConfigError("discounting must be in (0, 1] and gae_lambda in [0, 1]")
+    if self.network_dtype not in NETWORK_DTYPES:
+      raise ConfigError(f"network_dtype must be one of {NETWORK_DTYPES}, got {self.network_dtype!r}")
     if self.device not in ("auto", "gpu", "cpu"):
       raise ConfigError(f"device must be auto, gpu or cpu, got {self.device!r}")
     if self.num_devices < 0:

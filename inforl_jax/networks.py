@@ -21,15 +21,18 @@ class MLP(nn.Module):
   hidden: Sequence[int]
   out: int
   final_scale: float = 1.0
+  dtype: str = "float32"
+  """Compute dtype of the matmuls and activations; parameters and the output stay float32."""
 
   @nn.compact
   def __call__(self, x: jax.Array) -> jax.Array:
     for h in self.hidden:
-      x = nn.swish(nn.Dense(h, kernel_init=nn.initializers.lecun_uniform())(x))
+      x = nn.swish(nn.Dense(h, kernel_init=nn.initializers.lecun_uniform(), dtype=self.dtype)(x))
     # A small last layer keeps the initial policy near zero mean so early episodes are not
     # dominated by saturated (|tanh| ~ 1) actions.
-    return nn.Dense(self.out, kernel_init=nn.initializers.variance_scaling(
-        self.final_scale, "fan_in", "uniform"))(x)
+    out = nn.Dense(self.out, kernel_init=nn.initializers.variance_scaling(
+        self.final_scale, "fan_in", "uniform"), dtype=self.dtype)(x)
+    return out.astype(jnp.float32)  # log-probs, ratios and losses in float32 whatever the dtype
 
 
 @struct.dataclass
@@ -73,11 +76,11 @@ class Networks:
 
 def make_networks(obs_size: int, action_size: int, code_size: int, posterior_size: int,
                   policy_hidden=(256, 256), value_hidden=(256, 256),
-                  posterior_hidden=(256, 256)) -> Networks:
+                  posterior_hidden=(256, 256), dtype: str = "float32") -> Networks:
   return Networks(
-      policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01),
-      value=MLP(tuple(value_hidden), 1),
-      posterior=MLP(tuple(posterior_hidden), posterior_size),
+      policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
+      value=MLP(tuple(value_hidden), 1, dtype=dtype),
+      posterior=MLP(tuple(posterior_hidden), posterior_size, dtype=dtype),
       obs_size=obs_size, code_size=code_size, action_size=action_size)
 
 

@@ -31,7 +31,8 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min)
   tenv = TrainingEnv(env, prior, config.episode_length)
   networks = make_networks(tenv.obs_size, tenv.action_size, prior.size, prior.posterior_size,
-                           config.policy_hidden, config.value_hidden, config.posterior_hidden)
+                           config.policy_hidden, config.value_hidden, config.posterior_hidden,
+                           config.network_dtype)
   par = (parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)
          if data_parallel else None)
   return Learner(config, tenv, networks, prior, par)

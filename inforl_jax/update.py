@@ -184,10 +184,17 @@ class Learner:
 
   # --- the iteration ---------------------------------------------------------------------
   def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
-    c = self.config
     (key_roll, key_sgd, key_epochs), key_noise = self._split_keys(key, 3)
     env_state, data = self.rollout(ts, key_roll)  # [U, T, B, ...]
+    return self.learn(ts, env_state, data, (key_sgd, key_epochs, key_noise), hyper)
 
+  def learn(self, ts: TrainState, env_state: State, data: Transition, keys: tuple,
+            hyper: Hyper) -> tuple[TrainState, dict]:
+    """Everything of an iteration after its rollout `data` `[U, T, B, ...]`: observation
+    statistics, posterior rewards, the epochs of minibatch updates, metrics. Its own stage so
+    that it can be timed and profiled apart from the physics (benchmarks/)."""
+    c = self.config
+    key_sgd, key_epochs, key_noise = keys
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)

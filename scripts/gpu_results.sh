@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
-# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE... (C1 C2 C3 U R S E)
+# Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE...
+# (C1 C2 C3 C4 U P R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -31,6 +32,12 @@ update_path() {  # timeout args... (benchmarks/update_path.py: one fresh process
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
    timeout "$limit" python3 benchmarks/update_path.py --out "$OUT" "$@" > "$LOGS/update_path.log" 2>&1)
   echo "== update_path rc=$?"; tail -7 "$LOGS/update_path.log"
+}
+profile() {  # timeout args... (benchmarks/profile_iteration.py: the two stages traced)
+  local limit=$1; shift
+  (unset XLA_PYTHON_CLIENT_MEM_FRACTION
+   timeout "$limit" python3 benchmarks/profile_iteration.py --out "$OUT" "$@" >> "$LOGS/profile.log" 2>&1)
+  echo "== profile rc=$?"; tail -16 "$LOGS/profile.log"
 }
 svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
   (unset XLA_PYTHON_CLIENT_MEM_FRACTION
@@ -90,6 +97,7 @@ case "$stage" in
     # its own sweep), which on fetch_reach_4goal made Q' need clearly different behaviour.
     # Each entry: name env weights [more sweep flags].
     for e in "ant ant_direction 0 20" "ant_noise ant_direction 20 --posterior-input-noise 0.5" \
+             "ant_bf16 ant_direction 20 --network-dtype bfloat16" \
              "walker walker2d_speed 0 20 50" "humanoid humanoid_speed 0 3 30"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
@@ -113,16 +121,23 @@ case "$stage" in
     bench 270 --env humanoid_speed
     ;;
   C3)  # Fetch against Brax (Fetch trainings did not write a first checkpoint in 430 s on the
-       # GPU in session 6: compile time unknown, hence its own limit), then the num_envs scaling
-       # of raw MJX against ours on ant (80 s reached only raw at 512 envs)
+       # GPU in session 6: compile time unknown, hence its own limit)
     # (session 7, H200: raw 23 s and Brax 76 s of compiling plus ~40 s of timed epochs took the
     # 150 s given; the ours phases need about as long again)
-    bench ${FETCH_S:-330} --env fetch_reach_2goal
-    bench ${SCALING_S:-200} --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+    bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2
     ;;
-  U)  # the update path's speed options on ant (4 variants, ~55 s each: 20 s start, 28 s compile)
-    update_path ${UPDATE_S:-240} --env ant_direction --variant-timeout 80 \
-      --variants baseline unroll8_flat cmdbuf cmdbuf_unroll8_flat
+  C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
+       # 4096 but not 16384), then ant's four phases at 4096 envs on this device
+    bench ${SCALING_S:-280} --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+    skipped ant_full || bench ${ANT_S:-200} --env ant_direction
+    ;;
+  U)  # the update path's speed options on ant (~55 s a variant: 20 s start, 28 s compile;
+       # session 7 measured unroll8_flat and command buffers: no gain)
+    update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
+      --variants ${VARIANTS:-baseline bf16}
+    ;;
+  P)  # a profile of ant's iteration stages; the updates' trace comes back
+    profile ${PROFILE_S:-100} --env ant_direction --keep-trace learn
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
     resumeall ${TRAIN_S:-360} && pack

@@ -4,6 +4,7 @@ import json
 import os
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -220,3 +221,26 @@ def test_speed_options_train_the_same_run():
 def test_minibatch_unroll_below_one_is_rejected():
   with pytest.raises(inforl_jax.ConfigError, match="minibatch_unroll"):
     toy_config(minibatch_unroll=0).resolved()
+
+
+def test_bfloat16_networks_train_with_float32_parameters():
+  """`network_dtype=bfloat16` computes the MLPs in bfloat16 but keeps parameters, optimizer
+  state and network outputs float32; the run trains (finite losses) and is not the float32 run."""
+  key = jax.random.PRNGKey(0)
+  ts32, m32 = jax.jit(inforl_jax.make_train(toy_config()))(key)
+  train16 = inforl_jax.make_train(toy_config(network_dtype="bfloat16"))
+  ts16, m16 = jax.jit(train16)(key)
+  floats = [x for x in jax.tree.leaves((ts16.params, ts16.posterior_params, ts16.opt_state))
+            if jnp.issubdtype(x.dtype, jnp.floating)]  # (Adam's step count is an int)
+  assert floats and all(x.dtype == jnp.float32 for x in floats)
+  assert all(np.all(np.isfinite(m16[k])) for k in ("policy_loss", "value_loss", "posterior_loss"))
+  assert not _leaves_equal(ts32.params, ts16.params)
+  nets = train16.learner.networks
+  obs = jnp.ones((3, nets.obs_size))
+  loc, scale = nets.policy_dist(ts16.params, obs, jnp.ones((3, nets.code_size)))
+  assert loc.dtype == scale.dtype == jnp.float32
+
+
+def test_unknown_network_dtype_is_rejected():
+  with pytest.raises(inforl_jax.ConfigError, match="network_dtype"):
+    toy_config(network_dtype="float16").resolved()

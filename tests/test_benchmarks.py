@@ -1,0 +1,51 @@
+"""The profile benchmark's trace accounting, on a hand-made trace (the benchmark itself needs a
+real device run: benchmarks/profile_iteration.py --cpu-small)."""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
+
+from profile_iteration import device_events, kernel_kind, summarize  # noqa: E402
+
+
+def _trace():
+  meta = [
+      {"ph": "M", "name": "process_name", "pid": 1, "args": {"name": "/host:CPU"}},
+      {"ph": "M", "name": "process_name", "pid": 2, "args": {"name": "/device:GPU:0"}},
+      {"ph": "M", "name": "thread_name", "pid": 2, "tid": 7, "args": {"name": "Stream #7(Compute)"}},
+      {"ph": "M", "name": "thread_name", "pid": 2, "tid": 9, "args": {"name": "XLA Ops"}},
+  ]
+  kernels = [  # on the stream: two overlapping, then a gap
+      {"ph": "X", "pid": 2, "tid": 7, "name": "sm90_xmma_gemm_f32", "ts": 0.0, "dur": 10.0},
+      {"ph": "X", "pid": 2, "tid": 7, "name": "loop_add_fusion", "ts": 5.0, "dur": 10.0},
+      {"ph": "X", "pid": 2, "tid": 7, "name": "loop_add_fusion", "ts": 40.0, "dur": 10.0},
+  ]
+  derived = [{"ph": "X", "pid": 2, "tid": 9, "name": "fusion.1", "ts": 0.0, "dur": 50.0}]
+  host = [{"ph": "X", "pid": 1, "tid": 3, "name": "PjitFunction", "ts": 0.0, "dur": 60.0}]
+  return {"traceEvents": meta + kernels + derived + host}
+
+
+def test_device_events_keep_the_stream_kernels_only():
+  events, lines = device_events(_trace())
+  assert [e["name"] for e in events] == ["sm90_xmma_gemm_f32", "loop_add_fusion", "loop_add_fusion"]
+  assert lines == ["Stream #7(Compute)"]
+
+
+def test_summary_counts_busy_time_once_and_by_kind():
+  events, _ = device_events(_trace())
+  s = summarize(events, wall_s=1e-4, updates=3)
+  assert s["kernels"] == 3 and s["kernels_per_update"] == 1.0
+  assert abs(s["busy_ms"] - 0.025) < 1e-12 and abs(s["span_ms"] - 0.050) < 1e-12
+  assert s["by_kind"]["fusion"]["kernels"] == 2 and abs(s["by_kind"]["matmul"]["ms"] - 0.010) < 1e-12
+  assert s["top_kernels"][0]["name"] == "loop_add_fusion" and s["top_kernels"][0]["count"] == 2
+  assert kernel_kind("cutlass_80_tensorop_s1688gemm") == "matmul" and kernel_kind("sort_1") == "sort/gather"
+
+
+def test_cpu_trace_keeps_leaf_thunks():
+  trace = {"traceEvents": [
+      {"ph": "X", "pid": 1, "tid": 1, "name": "while.3", "ts": 0, "dur": 30, "args": {"hlo_op": "while.3"}},
+      {"ph": "X", "pid": 1, "tid": 1, "name": "dot.1", "ts": 1, "dur": 5, "args": {"hlo_op": "dot.1"}},
+      {"ph": "X", "pid": 1, "tid": 1, "name": "PjitFunction", "ts": 0, "dur": 40}]}
+  events, _ = device_events(trace)
+  assert [e["name"] for e in events] == ["dot.1"]
