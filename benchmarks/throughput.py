@@ -39,6 +39,8 @@ import inforl_jax  # noqa: E402
 from inforl_jax.sweep import program_bytes  # noqa: E402
 from inforl_jax.update import Hyper  # noqa: E402
 
+_T0 = time.perf_counter()  # the process's start, for the elapsed time in progress lines
+
 
 def _install_brax_shim() -> None:
   """brax.training 0.14.2 calls `jax.device_put_replicated`, removed in jax 0.10. Benchmark-only
@@ -185,7 +187,8 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
     else:
       row[phase] = bench_ours(cfg, args.iterations, args.repeats, stages=True)
     r = row[phase]
-    print(f"[{env_name} x{num_envs}] {phase}: {r.get('env_steps_per_s', float('nan')):,.0f} "
+    print(f"[{env_name} x{num_envs}] {phase} (at {time.perf_counter() - _T0:.0f} s): "
+          f"{r.get('env_steps_per_s', float('nan')):,.0f} "
           f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
           + (f", {r['error']}" if "error" in r else "")
           + (f"; rollout {r['rollout_fraction']:.0%} of an iteration" if "rollout_fraction" in r
