@@ -6,6 +6,7 @@ trainer's `Learner.iteration` chains):
   rollout   `num_unrolls x unroll_length` steps of physics and policy inference
   learn     observation statistics, posterior rewards, `epochs x minibatches` PPO+posterior
             updates
+  (steps/s in the table: one iteration's steps over the two stages' wall times)
 
 Each stage is timed (wall clock, after compilation) and then traced once with `jax.profiler`.
 From the trace's device events (GPU kernels; XLA:CPU's thunks on a CPU) it reports how many
@@ -15,7 +16,7 @@ far under the wall time means the stage is bound by launches and loop overhead r
 arithmetic or memory traffic.
 
     python benchmarks/profile_iteration.py --env ant_direction           # GPU preset config
-    python benchmarks/profile_iteration.py --env ant_direction --network-dtype bfloat16
+    python benchmarks/profile_iteration.py --env ant_direction --network-dtype float32 bfloat16
     python benchmarks/profile_iteration.py --cpu-small                   # a minute on 2 cores
 """
 
@@ -117,7 +118,7 @@ def summarize(events: list[dict], wall_s: float, updates: int = 0, top: int = 12
   return out
 
 
-def traced(fn, args: tuple, trace_dir: str) -> dict:
+def traced(fn, args: tuple, trace_dir: str) -> tuple[dict, str]:
   """Runs `fn(*args)` once under the profiler; returns the perfetto trace as a dict."""
   import jax
   with jax.profiler.trace(trace_dir, create_perfetto_trace=True):
@@ -141,11 +142,14 @@ def main(argv=None) -> int:
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--env", default="ant_direction")
   p.add_argument("--num-envs", type=int, default=0, help="0 = the env's preset")
-  p.add_argument("--network-dtype", default="float32", choices=["float32", "bfloat16"])
+  p.add_argument("--network-dtype", nargs="+", default=["float32"], choices=["float32", "bfloat16"],
+                 help="the first profiles both stages; each further one its learn stage alone, "
+                      "on the first one's rollout data (same shapes), in this process")
   p.add_argument("--repeats", type=int, default=3, help="timed calls per stage after compilation")
   p.add_argument("--cpu-small", action="store_true", help="CI-sized: 64 envs, 4 minibatches")
   p.add_argument("--keep-trace", nargs="*", default=[], choices=["rollout", "learn"],
-                 help="stages whose perfetto trace is copied to --out (a GPU rollout's is large)")
+                 help="stages whose perfetto trace (first dtype) is copied to --out (a GPU "
+                      "rollout's is large)")
   p.add_argument("--out", default=os.path.join(HERE, "results"))
   p.add_argument("--tag", default="")
   args = p.parse_args(argv)
@@ -157,75 +161,83 @@ def main(argv=None) -> int:
   from inforl_jax.update import Hyper
 
   backend = jax.default_backend()
-  cfg = inforl_jax.config_for(args.env, "gpu" if backend == "gpu" else "cpu")
-  cfg = cfg.replace(network_dtype=args.network_dtype)
+  base = inforl_jax.config_for(args.env, "gpu" if backend == "gpu" else "cpu")
   if args.cpu_small:
-    cfg = cfg.replace(num_envs=64, batch_size=64, num_minibatches=4)
+    base = base.replace(num_envs=64, batch_size=64, num_minibatches=4)
   if args.num_envs:
-    cfg = cfg.replace(num_envs=args.num_envs)
-  learner = inforl_jax.make_learner(cfg)
-  cfg = learner.config
-  hyper = Hyper.from_config(cfg)
-  ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
+    base = base.replace(num_envs=args.num_envs)
 
-  rollout = jax.jit(lambda ts, k: learner.rollout(ts, k))
+  def stages_for(dtype: str):
+    learner = inforl_jax.make_learner(base.replace(network_dtype=dtype))
+    hyper = Hyper.from_config(learner.config)
 
-  def learn_fn(ts, env_state, data, key):
-    keys, key_noise = learner._split_keys(key, 2)
-    return learner.learn(ts, env_state, data, (keys[0], keys[1], key_noise), hyper)
+    def learn_fn(ts, env_state, data, key):
+      keys, key_noise = learner._split_keys(key, 2)
+      return learner.learn(ts, env_state, data, (keys[0], keys[1], key_noise), hyper)
 
-  learn = jax.jit(learn_fn)
+    ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
+    return learner.config, ts, jax.jit(lambda ts, k: learner.rollout(ts, k)), jax.jit(learn_fn)
+
   key_r, key_l = jax.random.PRNGKey(1), jax.random.PRNGKey(2)
-  t0 = time.perf_counter()
-  env_state, data = jax.block_until_ready(rollout(ts, key_r))
-  compile_rollout = time.perf_counter() - t0
-  t0 = time.perf_counter()
-  jax.block_until_ready(learn(ts, env_state, data, key_l))
-  compile_learn = time.perf_counter() - t0
-
-  updates = cfg.num_minibatches * cfg.num_updates_per_batch
-  stages = {"rollout": (rollout, (ts, key_r), 0), "learn": (learn, (ts, env_state, data, key_l), updates)}
   report: dict = {"meta": {"env": args.env, "device": jax.devices()[0].device_kind, "backend": backend,
                            "jax": jax.__version__, "time": time.strftime("%Y-%m-%d %H:%M:%S"),
-                           "xla_flags": os.environ.get("XLA_FLAGS", ""), "repeats": args.repeats,
-                           "first_call_s": {"rollout": compile_rollout, "learn": compile_learn}},
-                  "config": {k: getattr(cfg, k) for k in (
-                      "num_envs", "unroll_length", "batch_size", "num_minibatches",
-                      "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
-                      "network_dtype", "policy_hidden", "posterior_hidden")},
-                  "stages": {}}
+                           "xla_flags": os.environ.get("XLA_FLAGS", ""), "repeats": args.repeats},
+                  "runs": {}}
   tmp = tempfile.mkdtemp(prefix="inforl_profile_")
   os.makedirs(args.out, exist_ok=True)
   tag = f"{args.env}_{backend}{('_' + args.tag) if args.tag else ''}"
-  for name, (fn, fargs, n_upd) in stages.items():
-    wall = timed(fn, fargs, args.repeats)
-    trace, path = traced(fn, fargs, os.path.join(tmp, name))
-    events, lines = device_events(trace)
-    s = summarize(events, wall, n_upd)
-    s["lines"] = lines[:12]
-    report["stages"][name] = s
-    if name in args.keep_trace:
-      shutil.copy(path, os.path.join(args.out, f"trace_{tag}_{name}.json.gz"))
+  data = None
+  for i, dtype in enumerate(args.network_dtype):
+    cfg, ts, rollout, learn = stages_for(dtype)
+    first_call: dict = {}
+    stages: dict = {}
+    if data is None:  # the first dtype: its rollout is profiled and feeds every learn stage
+      t0 = time.perf_counter()
+      env_state, data = jax.block_until_ready(rollout(ts, key_r))
+      first_call["rollout"] = time.perf_counter() - t0
+      stages["rollout"] = (rollout, (ts, key_r), 0)
+    t0 = time.perf_counter()
+    jax.block_until_ready(learn(ts, env_state, data, key_l))
+    first_call["learn"] = time.perf_counter() - t0
+    stages["learn"] = (learn, (ts, env_state, data, key_l), cfg.num_minibatches * cfg.num_updates_per_batch)
+    run: dict = {"first_call_s": first_call, "stages": {},
+                 "config": {k: getattr(cfg, k) for k in (
+                     "num_envs", "unroll_length", "batch_size", "num_minibatches",
+                     "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
+                     "network_dtype", "policy_hidden", "posterior_hidden")}}
+    for name, (fn, fargs, n_upd) in stages.items():
+      wall = timed(fn, fargs, args.repeats)
+      trace, path = traced(fn, fargs, os.path.join(tmp, f"{dtype}_{name}"))
+      events, lines = device_events(trace)
+      s = summarize(events, wall, n_upd)
+      s["lines"] = lines[:12]
+      run["stages"][name] = s
+      if i == 0 and name in args.keep_trace:
+        shutil.copy(path, os.path.join(args.out, f"trace_{tag}_{name}.json.gz"))
+    report["runs"][dtype] = run
+    with open(os.path.join(args.out, f"profile_{tag}.json"), "w") as f:  # after every dtype
+      json.dump(report, f, indent=1)
   shutil.rmtree(tmp, ignore_errors=True)
-  sps = cfg.steps_per_iteration / sum(s["wall_ms"] / 1e3 for s in report["stages"].values())
-  report["env_steps_per_s_of_the_two_stages"] = sps
-  with open(os.path.join(args.out, f"profile_{tag}.json"), "w") as f:
-    json.dump(report, f, indent=1)
 
-  print(f"device: {report['meta']['device']}, {args.env}, {cfg.num_envs} envs, "
-        f"{cfg.steps_per_iteration:,} steps/iteration, network {cfg.network_dtype}: "
-        f"{sps:,.0f} env steps/s over the two stages")
-  print(f"{'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
-        f"{'kern/upd':>8s} {'us/kernel':>9s}")
-  for name, s in report["stages"].items():
-    print(f"{name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
-          f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
-          f"{s.get('kernels_per_update', float('nan')):8.1f} {s.get('mean_kernel_us', float('nan')):9.1f}")
-  for name, s in report["stages"].items():
-    print(f"-- {name}: busy ms by kind: " + ", ".join(
-        f"{k} {v['ms']:.1f} ({v['kernels']})" for k, v in s.get("by_kind", {}).items()))
-    for k in s.get("top_kernels", [])[:6]:
-      print(f"   {k['ms']:8.2f} ms {k['count']:6d}x  {k['name'][:90]}")
+  first = report["runs"][args.network_dtype[0]]
+  rollout_ms = first["stages"]["rollout"]["wall_ms"]
+  print(f"device: {report['meta']['device']}, {args.env}, {base.num_envs} envs, "
+        f"{first['config']['steps_per_iteration']:,} steps/iteration")
+  print(f"{'dtype':9s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
+        f"{'kern/upd':>8s} {'us/kernel':>9s} {'steps/s':>10s}")
+  for dtype, run in report["runs"].items():
+    sps = first["config"]["steps_per_iteration"] / (1e-3 * (rollout_ms + run["stages"]["learn"]["wall_ms"]))
+    for name, s in run["stages"].items():
+      print(f"{dtype:9s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
+            f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
+            f"{s.get('kernels_per_update', float('nan')):8.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
+            + (f"{sps:10,.0f}" if name == "learn" else ""))
+  for dtype, run in report["runs"].items():
+    for name, s in run["stages"].items():
+      print(f"-- {dtype} {name}: busy ms by kind: " + ", ".join(
+          f"{k} {v['ms']:.1f} ({v['kernels']})" for k, v in s.get("by_kind", {}).items()))
+      for k in s.get("top_kernels", [])[:5]:
+        print(f"   {k['ms']:8.2f} ms {k['count']:6d}x  {k['name'][:90]}")
   return 0
 
 

@@ -128,7 +128,8 @@ case "$stage" in
     ;;
   C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
        # 4096 but not 16384), then ant's four phases at 4096 envs on this device
-    bench ${SCALING_S:-280} --env ant_direction --tag scaling --skip brax ours0 --scaling 512 4096 16384
+    bench ${SCALING_S:-300} --env ant_direction --tag scaling${SCALING_TAG:-} --skip brax ours0 \
+      --scaling ${SCALING:-512 4096 16384}
     skipped ant_full || bench ${ANT_S:-200} --env ant_direction
     ;;
   U)  # the update path's speed options on ant (~55 s a variant: 20 s start, 28 s compile;
@@ -136,8 +137,9 @@ case "$stage" in
     update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
       --variants ${VARIANTS:-baseline bf16}
     ;;
-  P)  # a profile of ant's iteration stages; the updates' trace comes back
-    profile ${PROFILE_S:-100} --env ant_direction --keep-trace learn
+  P)  # a profile of ant's iteration stages, and of its updates with bfloat16 networks; the
+     # float32 updates' trace comes back
+    profile ${PROFILE_S:-130} --env ant_direction --network-dtype float32 bfloat16 --keep-trace learn
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
     resumeall ${TRAIN_S:-360} && pack
