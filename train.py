@@ -22,7 +22,8 @@ def build_parser():
   add_config_args(p)
   p.add_argument("--resume", metavar="RUN_DIR", default=None,
                  help="continue RUN_DIR from its last checkpoint (its config.json is used; "
-                 "only --num-devices may change, e.g. to resume on fewer GPUs)")
+                 "only --num-devices may change, e.g. to resume on fewer GPUs, and "
+                 "--total-steps, to train a run on to a larger budget)")
   p.add_argument("--no-eval", action="store_true", help="skip the evaluation at the end")
   p.add_argument("--quiet", action="store_true", help="no progress lines")
   return p
@@ -44,7 +45,7 @@ def main(argv=None) -> int:
   try:
     if args.resume:
       inforl_jax.train(resume=args.resume, quiet=args.quiet, evaluate=not args.no_eval,
-                       num_devices=args.num_devices)
+                       num_devices=args.num_devices, total_steps=args.total_steps)
       return 0
     from inforl_jax.cli import config_from_args
     cfg = config_from_args(args)

@@ -89,15 +89,17 @@ def _new_run_dir(config: Config) -> str:
 
 
 def train(config: Config | None = None, *, resume: str | None = None, quiet: bool = False,
-          evaluate: bool = True, num_devices: int | None = None) -> dict:
+          evaluate: bool = True, num_devices: int | None = None,
+          total_steps: int | None = None) -> dict:
   """Trains, writing a run directory; returns a summary dict (run_dir, final metrics, eval).
 
   Run directory: `config.json`, `metrics.jsonl` (one row per chunk of `log_every`
   iterations), `tb/` (TensorBoard), `checkpoints/<iteration>/`, and `eval/` (figures and
   `evaluation.json` from `inforl_jax.evaluate`, unless `evaluate=False` or eval_episodes < 0).
   `resume=RUN_DIR` continues that run from its last checkpoint with its saved config, except
-  `num_devices` if given (a checkpoint restores on any device count). With several devices the
-  env batch is split over them (see `parallel.py`).
+  `num_devices` if given (a checkpoint restores on any device count) and `total_steps` if given
+  (a finished run trained on to a larger budget). With several devices the env batch is split
+  over them (see `parallel.py`).
   """
   if resume is not None:
     cfg_path = os.path.join(resume, "config.json")
@@ -112,8 +114,18 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
           f"evaluation, no optimizer state); resume the original run directory instead")
     with open(cfg_path) as f:
       config = config_from_json(json.load(f))
+    changes = {}
     if num_devices is not None and num_devices != config.num_devices:
-      config = config.replace(num_devices=num_devices)
+      changes["num_devices"] = num_devices
+    if total_steps is not None and total_steps != config.total_steps:
+      done = checkpoint.latest_step(os.path.join(resume, "checkpoints")) * config.steps_per_iteration
+      if total_steps < done:
+        raise ConfigError(f"--resume {resume} --total-steps {total_steps}: the run has already "
+                          f"trained {done:,} steps; give a larger budget")
+      changes["total_steps"] = total_steps
+    if changes:
+      config = config.replace(**changes)
+      config.validate()
       write_config(resume, config)
     run_dir = resume
   else:

@@ -101,6 +101,14 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
   learner, ts = inforl_jax.load(str(run))
   assert int(ts.iteration) == 3
 
+  # a finished run trained on to a larger budget; a budget below what it has done is refused
+  inforl_jax.train(resume=str(run), quiet=True, evaluate=False, total_steps=cfg.total_steps * 5 // 3)
+  rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+  assert [r["iteration"] for r in rows] == [1, 2, 3, 3, 4, 5]
+  assert json.loads((run / "config.json").read_text())["total_steps"] == cfg.total_steps * 5 // 3
+  with pytest.raises(inforl_jax.ConfigError, match="already trained"):
+    inforl_jax.train(resume=str(run), quiet=True, evaluate=False, total_steps=cfg.total_steps)
+
   with pytest.raises(inforl_jax.ConfigError, match="already holds a run"):
     inforl_jax.train(cfg, quiet=True)
 
