@@ -124,7 +124,7 @@ case "$stage" in
        # GPU in session 6: compile time unknown, hence its own limit)
     # (session 7, H200: raw 23 s and Brax 76 s of compiling plus ~40 s of timed epochs took the
     # 150 s given; the ours phases need about as long again)
-    bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2
+    bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2 ${FETCH_ARGS:-}  # e.g. "--skip brax"
     ;;
   C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
        # 4096 but not 16384), then ant's four phases at 4096 envs on this device
