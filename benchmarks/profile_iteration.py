@@ -129,8 +129,8 @@ def traced(fn, args: tuple, trace_dir: str) -> tuple[dict, str]:
 
 
 def timed(fn, args: tuple, repeats: int) -> float:
+  """Seconds per call of `fn(*args)`, already compiled and run once (`main`'s first calls)."""
   import jax
-  jax.block_until_ready(fn(*args))  # compile + warm up
   t0 = time.perf_counter()
   for _ in range(repeats):
     r = fn(*args)
@@ -172,8 +172,7 @@ def main(argv=None) -> int:
     hyper = Hyper.from_config(learner.config)
 
     def learn_fn(ts, env_state, data, key):
-      keys, key_noise = learner._split_keys(key, 2)
-      return learner.learn(ts, env_state, data, (keys[0], keys[1], key_noise), hyper)
+      return learner.learn(ts, env_state, data, learner.iteration_keys(key)[1], hyper)
 
     ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
     return learner.config, ts, jax.jit(lambda ts, k: learner.rollout(ts, k)), jax.jit(learn_fn)

@@ -105,7 +105,8 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     cfg_path = os.path.join(resume, "config.json")
     if not os.path.isfile(cfg_path):
       raise ConfigError(f"--resume {resume}: no config.json there, so not a run directory")
-    if checkpoint.latest_step(os.path.join(resume, "checkpoints")) is None:
+    done_iterations = checkpoint.latest_step(os.path.join(resume, "checkpoints"))
+    if done_iterations is None:
       raise checkpoint.CheckpointError(f"--resume {resume}: no checkpoint in "
                                        f"{resume}/checkpoints; nothing to resume from")
     if checkpoint.is_params_only(os.path.join(resume, "checkpoints")):
@@ -118,7 +119,7 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     if num_devices is not None and num_devices != config.num_devices:
       changes["num_devices"] = num_devices
     if total_steps is not None and total_steps != config.total_steps:
-      done = checkpoint.latest_step(os.path.join(resume, "checkpoints")) * config.steps_per_iteration
+      done = done_iterations * config.steps_per_iteration
       if total_steps < done:
         raise ConfigError(f"--resume {resume} --total-steps {total_steps}: the run has already "
                           f"trained {done:,} steps; give a larger budget")

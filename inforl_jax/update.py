@@ -183,10 +183,15 @@ class Learner:
                         unroll=min(c.minibatch_unroll, c.num_minibatches))
 
   # --- the iteration ---------------------------------------------------------------------
-  def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
+  def iteration_keys(self, key: jax.Array) -> tuple[jax.Array, tuple]:
+    """One iteration's `key` split into the rollout's key and `learn`'s keys."""
     (key_roll, key_sgd, key_epochs), key_noise = self._split_keys(key, 3)
+    return key_roll, (key_sgd, key_epochs, key_noise)
+
+  def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
+    key_roll, keys_learn = self.iteration_keys(key)
     env_state, data = self.rollout(ts, key_roll)  # [U, T, B, ...]
-    return self.learn(ts, env_state, data, (key_sgd, key_epochs, key_noise), hyper)
+    return self.learn(ts, env_state, data, keys_learn, hyper)
 
   def learn(self, ts: TrainState, env_state: State, data: Transition, keys: tuple,
             hyper: Hyper) -> tuple[TrainState, dict]:
