@@ -16,7 +16,7 @@ far under the wall time means the stage is bound by launches and loop overhead r
 arithmetic or memory traffic.
 
     python benchmarks/profile_iteration.py --env ant_direction           # GPU preset config
-    python benchmarks/profile_iteration.py --env ant_direction --network-dtype float32 bfloat16
+    python benchmarks/profile_iteration.py --env ant_direction --variants baseline bf16
     python benchmarks/profile_iteration.py --cpu-small                   # a minute on 2 cores
 """
 
@@ -35,6 +35,11 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+from update_path import VARIANTS  # noqa: E402  (named Config overrides, shared)
+
+PROFILED = [name for name, (_, xla_flags) in VARIANTS.items() if not xla_flags]
 
 KINDS = (  # (kind, substrings of a kernel name), first match wins
     ("matmul", ("gemm", "cutlass", "xmma", "cublas", "matmul", "dot", "ynn", "wgmma")),
@@ -142,13 +147,14 @@ def main(argv=None) -> int:
   p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
   p.add_argument("--env", default="ant_direction")
   p.add_argument("--num-envs", type=int, default=0, help="0 = the env's preset")
-  p.add_argument("--network-dtype", nargs="+", default=["float32"], choices=["float32", "bfloat16"],
-                 help="the first profiles both stages; each further one its learn stage alone, "
+  p.add_argument("--variants", nargs="+", default=["baseline"], choices=PROFILED,
+                 help="config variants of benchmarks/update_path.py (those without XLA flags): "
+                      "the first profiles both stages; each further one its learn stage alone, "
                       "on the first one's rollout data (same shapes), in this process")
   p.add_argument("--repeats", type=int, default=3, help="timed calls per stage after compilation")
   p.add_argument("--cpu-small", action="store_true", help="CI-sized: 64 envs, 4 minibatches")
   p.add_argument("--keep-trace", nargs="*", default=[], choices=["rollout", "learn"],
-                 help="stages whose perfetto trace (first dtype) is copied to --out (a GPU "
+                 help="stages whose perfetto trace (first variant) is copied to --out (a GPU "
                       "rollout's is large)")
   p.add_argument("--out", default=os.path.join(HERE, "results"))
   p.add_argument("--tag", default="")
@@ -167,8 +173,8 @@ def main(argv=None) -> int:
   if args.num_envs:
     base = base.replace(num_envs=args.num_envs)
 
-  def stages_for(dtype: str):
-    learner = inforl_jax.make_learner(base.replace(network_dtype=dtype))
+  def stages_for(variant: str):
+    learner = inforl_jax.make_learner(base.replace(**VARIANTS[variant][0]))
     hyper = Hyper.from_config(learner.config)
 
     def learn_fn(ts, env_state, data, key):
@@ -186,11 +192,11 @@ def main(argv=None) -> int:
   os.makedirs(args.out, exist_ok=True)
   tag = f"{args.env}_{backend}{('_' + args.tag) if args.tag else ''}"
   data = None
-  for i, dtype in enumerate(args.network_dtype):
-    cfg, ts, rollout, learn = stages_for(dtype)
+  for i, variant in enumerate(args.variants):
+    cfg, ts, rollout, learn = stages_for(variant)
     first_call: dict = {}
     stages: dict = {}
-    if data is None:  # the first dtype: its rollout is profiled and feeds every learn stage
+    if data is None:  # the first variant: its rollout is profiled and feeds every learn stage
       t0 = time.perf_counter()
       env_state, data = jax.block_until_ready(rollout(ts, key_r))
       first_call["rollout"] = time.perf_counter() - t0
@@ -203,37 +209,38 @@ def main(argv=None) -> int:
                  "config": {k: getattr(cfg, k) for k in (
                      "num_envs", "unroll_length", "batch_size", "num_minibatches",
                      "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
-                     "network_dtype", "policy_hidden", "posterior_hidden")}}
+                     "network_dtype", "gae_unroll", "fuse_value_calls", "minibatch_unroll",
+                     "flat_optimizer", "policy_hidden", "posterior_hidden")}}
     for name, (fn, fargs, n_upd) in stages.items():
       wall = timed(fn, fargs, args.repeats)
-      trace, path = traced(fn, fargs, os.path.join(tmp, f"{dtype}_{name}"))
+      trace, path = traced(fn, fargs, os.path.join(tmp, f"{variant}_{name}"))
       events, lines = device_events(trace)
       s = summarize(events, wall, n_upd)
       s["lines"] = lines[:12]
       run["stages"][name] = s
       if i == 0 and name in args.keep_trace:
         shutil.copy(path, os.path.join(args.out, f"trace_{tag}_{name}.json.gz"))
-    report["runs"][dtype] = run
-    with open(os.path.join(args.out, f"profile_{tag}.json"), "w") as f:  # after every dtype
+    report["runs"][variant] = run
+    with open(os.path.join(args.out, f"profile_{tag}.json"), "w") as f:  # after every variant
       json.dump(report, f, indent=1)
   shutil.rmtree(tmp, ignore_errors=True)
 
-  first = report["runs"][args.network_dtype[0]]
+  first = report["runs"][args.variants[0]]
   rollout_ms = first["stages"]["rollout"]["wall_ms"]
   print(f"device: {report['meta']['device']}, {args.env}, {base.num_envs} envs, "
         f"{first['config']['steps_per_iteration']:,} steps/iteration")
-  print(f"{'dtype':9s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
+  print(f"{'variant':16s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
         f"{'kern/upd':>8s} {'us/kernel':>9s} {'steps/s':>10s}")
-  for dtype, run in report["runs"].items():
+  for variant, run in report["runs"].items():
     sps = first["config"]["steps_per_iteration"] / (1e-3 * (rollout_ms + run["stages"]["learn"]["wall_ms"]))
     for name, s in run["stages"].items():
-      print(f"{dtype:9s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
+      print(f"{variant:16s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
             f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
             f"{s.get('kernels_per_update', float('nan')):8.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
             + (f"{sps:10,.0f}" if name == "learn" else ""))
-  for dtype, run in report["runs"].items():
+  for variant, run in report["runs"].items():
     for name, s in run["stages"].items():
-      print(f"-- {dtype} {name}: busy ms by kind: " + ", ".join(
+      print(f"-- {variant} {name}: busy ms by kind: " + ", ".join(
           f"{k} {v['ms']:.1f} ({v['kernels']})" for k, v in s.get("by_kind", {}).items()))
       for k in s.get("top_kernels", [])[:5]:
         print(f"   {k['ms']:8.2f} ms {k['count']:6d}x  {k['name'][:90]}")

@@ -103,6 +103,13 @@ class Config:
   (`optax.flatten`), so an update is a few large kernels instead of a few per weight array. Same
   update rule; floating-point sums may differ in the last bits."""
 
+  gae_unroll: bool = False
+  """Unroll GAE's T-step backward recursion into straight-line code (`lax.scan(unroll=True)`),
+  so a minibatch update holds no device loop of its own. Same arithmetic."""
+  fuse_value_calls: bool = False
+  """Evaluate V(s, c) on a minibatch's observations and next observations in one call (the two
+  stacked), one set of matmuls instead of two. Same values up to matmul tiling."""
+
   network_dtype: str = "float32"
   """Compute dtype of the three MLPs' matmuls and activations: `float32` or `bfloat16` (half
   the bytes per activation; parameters, optimizer, log-probs and losses stay float32). Not the

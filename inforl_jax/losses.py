@@ -15,19 +15,26 @@ def ppo_loss(params: nets.NetworkParams, networks: nets.Networks, prior: LatentP
              obs: jax.Array, next_obs: jax.Array, data: Transition, rewards: jax.Array,
              key: jax.Array, *, discount: float, gae_lambda: float, clipping_epsilon: float,
              entropy_cost: jax.Array, value_loss_coef: float,
-             normalize_advantage: bool) -> tuple[jax.Array, dict]:
+             normalize_advantage: bool, gae_unroll: bool = False,
+             fuse_value_calls: bool = False) -> tuple[jax.Array, dict]:
   """PPO loss on one minibatch of segments, laid out time-major `[T, B, ...]`.
 
   `obs`/`next_obs` are already normalized; `rewards` is the scaled total reward
   `(r_env + lambda r_post) * reward_scaling`. Advantages are computed here with the current
-  value network (as Brax does), so every epoch sees fresh estimates.
+  value network (as Brax does), so every epoch sees fresh estimates. `gae_unroll` and
+  `fuse_value_calls` change only how XLA computes it (see `Config`).
   """
   code = prior.encode(data.code)
   loc, scale = networks.policy_dist(params, obs, code)
-  values = networks.value_fn(params, obs, code)
-  next_values = networks.value_fn(params, next_obs, code)
+  if fuse_value_calls:
+    both = networks.value_fn(params, jnp.concatenate([obs, next_obs]),
+                             jnp.concatenate([code, code]))
+    values, next_values = jnp.split(both, 2)
+  else:
+    values = networks.value_fn(params, obs, code)
+    next_values = networks.value_fn(params, next_obs, code)
   adv, targets = compute_gae(rewards, values, next_values, data.termination, data.truncation,
-                             discount, gae_lambda)
+                             discount, gae_lambda, unroll=gae_unroll)
   if normalize_advantage:
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
 

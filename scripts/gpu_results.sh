@@ -139,7 +139,8 @@ case "$stage" in
     ;;
   P)  # a profile of ant's iteration stages, and of its updates with bfloat16 networks; the
      # float32 updates' trace comes back
-    profile ${PROFILE_S:-130} --env ant_direction --network-dtype float32 bfloat16 --keep-trace learn
+    profile ${PROFILE_S:-130} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} \
+      --keep-trace learn
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
     resumeall ${TRAIN_S:-360} && pack

@@ -211,17 +211,20 @@ def test_negative_posterior_input_noise_is_rejected():
 
 def test_speed_options_train_the_same_run():
   """`minibatch_unroll` changes only how XLA lays out the minibatch loop (bit-identical here);
-  `flat_optimizer` runs the same Adam on raveled parameters (equal up to float sums), so both
-  options leave the trained parameters as the default run's."""
+  `flat_optimizer` runs the same Adam on raveled parameters, `gae_unroll` and
+  `fuse_value_calls` the same loss as straight-line GAE and one value call (equal up to float
+  sums), so every option leaves the trained parameters as the default run's."""
   key = jax.random.PRNGKey(0)
   cfg = toy_config(num_minibatches=4, batch_size=8)
   ts_a, m_a = jax.jit(inforl_jax.make_train(cfg))(key)
   ts_u, m_u = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=3)))(key)
   assert _leaves_equal(ts_a.params, ts_u.params) and _leaves_equal(m_a, m_u)
   ts_f, _ = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=8, flat_optimizer=True)))(key)
-  for x, y in zip(jax.tree.leaves((ts_a.params, ts_a.posterior_params)),
-                  jax.tree.leaves((ts_f.params, ts_f.posterior_params)), strict=True):
-    np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5)
+  ts_g, _ = jax.jit(inforl_jax.make_train(cfg.replace(gae_unroll=True, fuse_value_calls=True)))(key)
+  for ts in (ts_f, ts_g):
+    for x, y in zip(jax.tree.leaves((ts_a.params, ts_a.posterior_params)),
+                    jax.tree.leaves((ts.params, ts.posterior_params)), strict=True):
+      np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5)
   # optax.flatten keeps one raveled moment vector per optimizer, not one per weight array
   assert len(jax.tree.leaves(ts_f.opt_state)) < len(jax.tree.leaves(ts_a.opt_state))
 
