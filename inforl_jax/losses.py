@@ -16,21 +16,28 @@ def ppo_loss(params: nets.NetworkParams, networks: nets.Networks, prior: LatentP
              key: jax.Array, *, discount: float, gae_lambda: float, clipping_epsilon: float,
              entropy_cost: jax.Array, value_loss_coef: float,
              normalize_advantage: bool, gae_unroll: bool = False,
-             fuse_value_calls: bool = False) -> tuple[jax.Array, dict]:
+             fuse_value_calls: bool = False,
+             fuse_policy_value: bool = False) -> tuple[jax.Array, dict]:
   """PPO loss on one minibatch of segments, laid out time-major `[T, B, ...]`.
 
   `obs`/`next_obs` are already normalized; `rewards` is the scaled total reward
   `(r_env + lambda r_post) * reward_scaling`. Advantages are computed here with the current
-  value network (as Brax does), so every epoch sees fresh estimates. `gae_unroll` and
-  `fuse_value_calls` change only how XLA computes it (see `Config`).
+  value network (as Brax does), so every epoch sees fresh estimates. `gae_unroll`,
+  `fuse_value_calls` and `fuse_policy_value` change only how XLA computes it (see `Config`).
   """
   code = prior.encode(data.code)
-  loc, scale = networks.policy_dist(params, obs, code)
-  if fuse_value_calls:
+  if fuse_policy_value:  # one twin pass over observations and next observations stacked
+    loc, scale, both = networks.policy_and_value(params, jnp.concatenate([obs, next_obs]),
+                                                 jnp.concatenate([code, code]))
+    loc, scale = loc[:obs.shape[0]], scale[:obs.shape[0]]
+    values, next_values = jnp.split(both, 2)
+  elif fuse_value_calls:
+    loc, scale = networks.policy_dist(params, obs, code)
     both = networks.value_fn(params, jnp.concatenate([obs, next_obs]),
                              jnp.concatenate([code, code]))
     values, next_values = jnp.split(both, 2)
   else:
+    loc, scale = networks.policy_dist(params, obs, code)
     values = networks.value_fn(params, obs, code)
     next_values = networks.value_fn(params, next_obs, code)
   adv, targets = compute_gae(rewards, values, next_values, data.termination, data.truncation,

@@ -159,7 +159,8 @@ class Learner:
         mb["rewards"], key_loss, discount=c.discounting, gae_lambda=c.gae_lambda,
         clipping_epsilon=c.clipping_epsilon, entropy_cost=hyper.entropy_cost,
         value_loss_coef=c.value_loss_coef, normalize_advantage=c.normalize_advantage,
-        gae_unroll=c.gae_unroll, fuse_value_calls=c.fuse_value_calls)
+        gae_unroll=c.gae_unroll, fuse_value_calls=c.fuse_value_calls,
+        fuse_policy_value=c.fuse_policy_value)
     updates, opt_state = self.optimizer.update(grads, opt_state)
     params = _apply(params, updates, hyper.learning_rate)
 
