@@ -6,7 +6,15 @@ trainer's `Learner.iteration` chains):
   rollout   `num_unrolls x unroll_length` steps of physics and policy inference
   learn     observation statistics, posterior rewards, `epochs x minibatches` PPO+posterior
             updates
-  (steps/s in the table: one iteration's steps over the two stages' wall times)
+  raw       (`--raw`) the physics alone: the rollout's steps of vmapped `env.step` with
+            random actions, to compare kernels per env step with the rollout's
+  (steps/s in the table: one iteration's steps over the two stages' wall times; for raw, over
+  its own)
+
+The profiled rollout starts mid-episode (`--warm-rollouts`, 2 rollouts run and fed back first),
+as in training. The physics' cost may depend on the state: on the H200 (session 9) this
+profile's rollout from fresh resets took 271 ms, update_path's rollout after training
+iterations 220 ms.
 
 Each stage is timed (wall clock, after compilation) and then traced once with `jax.profiler`.
 From the trace's device events (GPU kernels; XLA:CPU's thunks on a CPU) it reports how many
@@ -157,6 +165,12 @@ def main(argv=None) -> int:
                  help="stages whose perfetto trace (first variant) is copied to --out (a GPU "
                       "rollout's is large)")
   p.add_argument("--out", default=os.path.join(HERE, "results"))
+  p.add_argument("--warm-rollouts", type=int, default=2,
+                 help="rollouts run (and fed back) before profiling, so the profiled one starts "
+                      "mid-episode as in training rather than from resets")
+  p.add_argument("--raw", action="store_true",
+                 help="also profile raw MJX: the rollout's number of steps of vmapped env.step "
+                      "with uniform random actions (the physics alone), to compare kernels/step")
   p.add_argument("--tag", default="")
   args = p.parse_args(argv)
 
@@ -181,7 +195,25 @@ def main(argv=None) -> int:
       return learner.learn(ts, env_state, data, learner.iteration_keys(key)[1], hyper)
 
     ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
-    return learner.config, ts, jax.jit(lambda ts, k: learner.rollout(ts, k)), jax.jit(learn_fn)
+    return learner, ts, jax.jit(lambda ts, k: learner.rollout(ts, k)), jax.jit(learn_fn)
+
+  def raw_stage(learner):
+    """The physics alone: `steps` vmapped env steps with random actions, from fresh states
+    stepped once through the same scan (so mid-episode, like the warmed rollout)."""
+    env, n = learner.env.env, learner.config.num_envs
+    steps = learner.config.num_unrolls * learner.config.unroll_length
+
+    def raw(state, key):
+      def body(st, k):
+        a = jax.random.uniform(k, (n, env.action_size), minval=-1, maxval=1)
+        return jax.vmap(env.step)(st, a), ()
+      return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
+
+    raw = jax.jit(raw)
+    state = learner.env.fresh_states(jax.random.PRNGKey(3), n)
+    for k in range(2):  # the second call compiles for a stepped state's types, if they differ
+      state = jax.block_until_ready(raw(state, jax.random.PRNGKey(4 + k)))
+    return raw, state
 
   key_r, key_l = jax.random.PRNGKey(1), jax.random.PRNGKey(2)
   report: dict = {"meta": {"env": args.env, "device": jax.devices()[0].device_kind, "backend": backend,
@@ -193,14 +225,25 @@ def main(argv=None) -> int:
   tag = f"{args.env}_{backend}{('_' + args.tag) if args.tag else ''}"
   data = None
   for i, variant in enumerate(args.variants):
-    cfg, ts, rollout, learn = stages_for(variant)
+    learner, ts, rollout, learn = stages_for(variant)
+    cfg = learner.config
+    steps = cfg.num_unrolls * cfg.unroll_length
     first_call: dict = {}
     stages: dict = {}
     if data is None:  # the first variant: its rollout is profiled and feeds every learn stage
       t0 = time.perf_counter()
       env_state, data = jax.block_until_ready(rollout(ts, key_r))
       first_call["rollout"] = time.perf_counter() - t0
+      for w in range(args.warm_rollouts):
+        ts = ts.replace(env_state=env_state)
+        env_state, data = jax.block_until_ready(rollout(ts, jax.random.fold_in(key_r, w)))
+      ts = ts.replace(env_state=env_state) if args.warm_rollouts else ts
       stages["rollout"] = (rollout, (ts, key_r), 0)
+      if args.raw:
+        t0 = time.perf_counter()
+        raw, raw_state = raw_stage(learner)
+        first_call["raw"] = time.perf_counter() - t0
+        stages["raw"] = (raw, (raw_state, key_r), 0)
     t0 = time.perf_counter()
     jax.block_until_ready(learn(ts, env_state, data, key_l))
     first_call["learn"] = time.perf_counter() - t0
@@ -209,17 +252,21 @@ def main(argv=None) -> int:
                  "config": {k: getattr(cfg, k) for k in (
                      "num_envs", "unroll_length", "batch_size", "num_minibatches",
                      "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
-                     "network_dtype", "gae_unroll", "fuse_value_calls", "minibatch_unroll",
-                     "flat_optimizer", "policy_hidden", "posterior_hidden")}}
+                     "network_dtype", "minibatch_unroll", "flat_optimizer", "policy_hidden",
+                     "posterior_hidden")}}
     for name, (fn, fargs, n_upd) in stages.items():
       wall = timed(fn, fargs, args.repeats)
       trace, path = traced(fn, fargs, os.path.join(tmp, f"{variant}_{name}"))
       events, lines = device_events(trace)
       s = summarize(events, wall, n_upd)
+      if name in ("rollout", "raw"):
+        s["env_steps_per_env"] = steps
+        s["kernels_per_step"] = s["kernels"] / steps
       s["lines"] = lines[:12]
       run["stages"][name] = s
       if i == 0 and name in args.keep_trace:
         shutil.copy(path, os.path.join(args.out, f"trace_{tag}_{name}.json.gz"))
+    run["warm_rollouts"] = args.warm_rollouts
     report["runs"][variant] = run
     with open(os.path.join(args.out, f"profile_{tag}.json"), "w") as f:  # after every variant
       json.dump(report, f, indent=1)
@@ -230,14 +277,17 @@ def main(argv=None) -> int:
   print(f"device: {report['meta']['device']}, {args.env}, {base.num_envs} envs, "
         f"{first['config']['steps_per_iteration']:,} steps/iteration")
   print(f"{'variant':16s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
-        f"{'kern/upd':>8s} {'us/kernel':>9s} {'steps/s':>10s}")
+        f"{'kern/upd':>8s} {'kern/step':>9s} {'us/kernel':>9s} {'steps/s':>10s}")
   for variant, run in report["runs"].items():
     sps = first["config"]["steps_per_iteration"] / (1e-3 * (rollout_ms + run["stages"]["learn"]["wall_ms"]))
     for name, s in run["stages"].items():
       print(f"{variant:16s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
             f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
-            f"{s.get('kernels_per_update', float('nan')):8.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
-            + (f"{sps:10,.0f}" if name == "learn" else ""))
+            f"{s.get('kernels_per_update', float('nan')):8.1f} "
+            f"{s.get('kernels_per_step', float('nan')):9.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
+            + (f"{sps:10,.0f}" if name == "learn" else
+               f"{first['config']['steps_per_iteration'] / (1e-3 * s['wall_ms']):10,.0f}"
+               if name == "raw" else ""))
   for variant, run in report["runs"].items():
     for name, s in run["stages"].items():
       print(f"-- {variant} {name}: busy ms by kind: " + ", ".join(

@@ -16,13 +16,6 @@ after another on the same device:
   bf16            network_dtype=bfloat16: the MLPs' matmuls and activations in bfloat16 (half
                   the bytes of every activation the updates read and write)
   bf16_unroll8_flat     bfloat16 plus both options
-  gae_unroll      gae_unroll=True: GAE's T-step recursion as straight-line code, no inner loop
-  fused_values    fuse_value_calls=True: V on observations and next observations in one call
-  gae_unroll_fused      both
-  bf16_gae_unroll_fused bfloat16 plus both
-  twin            gae_unroll plus fuse_policy_value=True: policy and value as one twin network
-                  over observations and next observations (fewer, larger matmuls)
-  bf16_twin       bfloat16 plus twin
 
 Each variant reports env steps/s, compile time, and one iteration split into rollout and the
 rest; the table gives every variant's speed relative to `baseline` measured in this run.
@@ -52,14 +45,6 @@ VARIANTS = {  # name -> (Config overrides, use command buffers for loops)
     "cmdbuf": ({}, True),
     "cmdbuf_unroll8_flat": ({"minibatch_unroll": 8, "flat_optimizer": True}, True),
     "bf16": ({"network_dtype": "bfloat16"}, False),
-    "gae_unroll": ({"gae_unroll": True}, False),
-    "fused_values": ({"fuse_value_calls": True}, False),
-    "gae_unroll_fused": ({"gae_unroll": True, "fuse_value_calls": True}, False),
-    "twin": ({"gae_unroll": True, "fuse_policy_value": True}, False),
-    "bf16_twin": ({"network_dtype": "bfloat16", "gae_unroll": True, "fuse_policy_value": True},
-                  False),
-    "bf16_gae_unroll_fused": ({"network_dtype": "bfloat16", "gae_unroll": True,
-                               "fuse_value_calls": True}, False),
     "bf16_unroll8_flat": ({"network_dtype": "bfloat16", "minibatch_unroll": 8,
                            "flat_optimizer": True}, False),
 }

@@ -103,18 +103,6 @@ class Config:
   (`optax.flatten`), so an update is a few large kernels instead of a few per weight array. Same
   update rule; floating-point sums may differ in the last bits."""
 
-  gae_unroll: bool = False
-  """Unroll GAE's T-step backward recursion into straight-line code (`lax.scan(unroll=True)`),
-  so a minibatch update holds no device loop of its own. Same arithmetic."""
-  fuse_value_calls: bool = False
-  """Evaluate V(s, c) on a minibatch's observations and next observations in one call (the two
-  stacked), one set of matmuls instead of two. Same values up to matmul tiling."""
-  fuse_policy_value: bool = False
-  """Compute the policy and the value in the updates as one twin network (one matmul for both
-  first layers, one batched matmul per further layer) over observations and next observations
-  stacked: fewer, larger kernels. The same two networks and parameters; needs
-  `policy_hidden == value_hidden`."""
-
   network_dtype: str = "float32"
   """Compute dtype of the three MLPs' matmuls and activations: `float32` or `bfloat16` (half
   the bytes per activation; parameters, optimizer, log-probs and losses stay float32). Not the
@@ -203,10 +191,6 @@ class Config:
         raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
     if not 0 < self.discounting <= 1 or not 0 <= self.gae_lambda <= 1:
       raise ConfigError("discounting must be in (0, 1] and gae_lambda in [0, 1]")
-    if self.fuse_policy_value and tuple(self.policy_hidden) != tuple(self.value_hidden):
-      raise ConfigError(f"fuse_policy_value needs policy_hidden == value_hidden, got "
-                        f"{tuple(self.policy_hidden)} and {tuple(self.value_hidden)}: set them equal "
-                        f"or drop --fuse-policy-value")
     if self.network_dtype not in NETWORK_DTYPES:
       raise ConfigError(f"network_dtype must be one of {NETWORK_DTYPES}, got {self.network_dtype!r}")
     if self.device not in ("auto", "gpu", "cpu"):

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 
 def compute_gae(rewards: jax.Array, values: jax.Array, next_values: jax.Array,
                 termination: jax.Array, truncation: jax.Array, discount: float,
-                gae_lambda: float, unroll: bool = False) -> tuple[jax.Array, jax.Array]:
+                gae_lambda: float) -> tuple[jax.Array, jax.Array]:
   """Advantages and value targets, all `[T, B]`.
 
   Args:
@@ -22,7 +22,6 @@ def compute_gae(rewards: jax.Array, values: jax.Array, next_values: jax.Array,
       advantage recursion must not run into the next episode `[T, B]`.
     discount: gamma.
     gae_lambda: lambda.
-    unroll: unroll the recursion over T into straight-line code (no device loop); same result.
 
   Returns:
     `(advantages, value_targets)`, `[T, B]` each, gradients stopped.
@@ -36,6 +35,5 @@ def compute_gae(rewards: jax.Array, values: jax.Array, next_values: jax.Array,
     acc = delta + discount * gae_lambda * nd * acc
     return acc, acc
 
-  _, adv = jax.lax.scan(backward, jnp.zeros_like(deltas[0]), (deltas, not_done), reverse=True,
-                        unroll=True if unroll else 1)
+  _, adv = jax.lax.scan(backward, jnp.zeros_like(deltas[0]), (deltas, not_done), reverse=True)
   return jax.lax.stop_gradient(adv), jax.lax.stop_gradient(adv + values)

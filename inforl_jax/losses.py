@@ -15,33 +15,19 @@ def ppo_loss(params: nets.NetworkParams, networks: nets.Networks, prior: LatentP
              obs: jax.Array, next_obs: jax.Array, data: Transition, rewards: jax.Array,
              key: jax.Array, *, discount: float, gae_lambda: float, clipping_epsilon: float,
              entropy_cost: jax.Array, value_loss_coef: float,
-             normalize_advantage: bool, gae_unroll: bool = False,
-             fuse_value_calls: bool = False,
-             fuse_policy_value: bool = False) -> tuple[jax.Array, dict]:
+             normalize_advantage: bool) -> tuple[jax.Array, dict]:
   """PPO loss on one minibatch of segments, laid out time-major `[T, B, ...]`.
 
   `obs`/`next_obs` are already normalized; `rewards` is the scaled total reward
   `(r_env + lambda r_post) * reward_scaling`. Advantages are computed here with the current
-  value network (as Brax does), so every epoch sees fresh estimates. `gae_unroll`,
-  `fuse_value_calls` and `fuse_policy_value` change only how XLA computes it (see `Config`).
+  value network (as Brax does), so every epoch sees fresh estimates.
   """
   code = prior.encode(data.code)
-  if fuse_policy_value:  # one twin pass over observations and next observations stacked
-    loc, scale, both = networks.policy_and_value(params, jnp.concatenate([obs, next_obs]),
-                                                 jnp.concatenate([code, code]))
-    loc, scale = loc[:obs.shape[0]], scale[:obs.shape[0]]
-    values, next_values = jnp.split(both, 2)
-  elif fuse_value_calls:
-    loc, scale = networks.policy_dist(params, obs, code)
-    both = networks.value_fn(params, jnp.concatenate([obs, next_obs]),
-                             jnp.concatenate([code, code]))
-    values, next_values = jnp.split(both, 2)
-  else:
-    loc, scale = networks.policy_dist(params, obs, code)
-    values = networks.value_fn(params, obs, code)
-    next_values = networks.value_fn(params, next_obs, code)
+  loc, scale = networks.policy_dist(params, obs, code)
+  values = networks.value_fn(params, obs, code)
+  next_values = networks.value_fn(params, next_obs, code)
   adv, targets = compute_gae(rewards, values, next_values, data.termination, data.truncation,
-                             discount, gae_lambda, unroll=gae_unroll)
+                             discount, gae_lambda)
   if normalize_advantage:
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
 

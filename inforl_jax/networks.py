@@ -69,32 +69,6 @@ class Networks:
     """V(s, c) `[...]`."""
     return self.value.apply(params.value, jnp.concatenate([obs, code_enc], -1))[..., 0]
 
-  def policy_and_value(self, params: NetworkParams, obs: jax.Array, code_enc: jax.Array):
-    """`(loc, scale, V(s, c))`, the same as `policy_dist` and `value_fn`, computed as one twin
-    network: the two first layers (same input) as one matmul of twice the width, each further
-    hidden layer of both as one batched matmul. Half the matmul launches; needs
-    `policy_hidden == value_hidden`."""
-    if self.policy.hidden != self.value.hidden:
-      raise ValueError("policy_and_value needs policy_hidden == value_hidden")
-    dt = self.policy.dtype
-    pp, vp = params.policy["params"], params.value["params"]
-    depth = len(self.policy.hidden)
-    x = jnp.concatenate([obs, code_enc], -1).astype(dt)
-    kernel = jnp.concatenate([pp["Dense_0"]["kernel"], vp["Dense_0"]["kernel"]], 1).astype(dt)
-    bias = jnp.concatenate([pp["Dense_0"]["bias"], vp["Dense_0"]["bias"]]).astype(dt)
-    h = nn.swish(x @ kernel + bias)
-    h = jnp.stack(jnp.split(h, 2, axis=-1))  # [2, ..., hidden]: policy, value
-    for i in range(1, depth):
-      kernel = jnp.stack([pp[f"Dense_{i}"]["kernel"], vp[f"Dense_{i}"]["kernel"]]).astype(dt)
-      bias = jnp.stack([pp[f"Dense_{i}"]["bias"], vp[f"Dense_{i}"]["bias"]]).astype(dt)
-      h = nn.swish(jnp.einsum("n...i,nio->n...o", h, kernel)
-                   + bias.reshape(2, *(1,) * (h.ndim - 2), -1))
-    last = f"Dense_{depth}"
-    out = (h[0] @ pp[last]["kernel"].astype(dt) + pp[last]["bias"].astype(dt)).astype(jnp.float32)
-    value = (h[1] @ vp[last]["kernel"].astype(dt) + vp[last]["bias"].astype(dt)).astype(jnp.float32)
-    loc, scale = jnp.split(out, 2, axis=-1)
-    return loc, jax.nn.softplus(scale) + _MIN_STD, value[..., 0]
-
   def posterior_fn(self, post_params: dict, obs: jax.Array, action: jax.Array) -> jax.Array:
     """Q'(s, a) `[..., posterior_size]` (a prediction of c, or logits)."""
     return self.posterior.apply(post_params, jnp.concatenate([obs, action], -1))

@@ -158,9 +158,7 @@ class Learner:
         params, self.networks, self.prior, mb["obs_n"], mb["next_obs_n"], mb["data"],
         mb["rewards"], key_loss, discount=c.discounting, gae_lambda=c.gae_lambda,
         clipping_epsilon=c.clipping_epsilon, entropy_cost=hyper.entropy_cost,
-        value_loss_coef=c.value_loss_coef, normalize_advantage=c.normalize_advantage,
-        gae_unroll=c.gae_unroll, fuse_value_calls=c.fuse_value_calls,
-        fuse_policy_value=c.fuse_policy_value)
+        value_loss_coef=c.value_loss_coef, normalize_advantage=c.normalize_advantage)
     updates, opt_state = self.optimizer.update(grads, opt_state)
     params = _apply(params, updates, hyper.learning_rate)
 

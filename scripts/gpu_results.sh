@@ -139,7 +139,7 @@ case "$stage" in
     ;;
   P)  # a profile of ant's iteration stages, and of its updates with bfloat16 networks; the
      # float32 updates' trace comes back
-    profile ${PROFILE_S:-130} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} \
+    profile ${PROFILE_S:-170} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} --raw \
       --keep-trace learn
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds

@@ -19,15 +19,14 @@ def reference_gae(r, v, nv, term, trunc, gamma, lam):
   return adv, adv + v
 
 
-@pytest.mark.parametrize("unroll", [False, True])
 @pytest.mark.parametrize("gamma,lam", [(0.97, 0.95), (0.99, 1.0), (0.9, 0.0)])
-def test_gae_matches_python_reference(gamma, lam, unroll):
+def test_gae_matches_python_reference(gamma, lam):
   rng = np.random.default_rng(0)
   T, B = 7, 5
   r, v, nv = (rng.normal(size=(T, B)) for _ in range(3))
   term = (rng.random((T, B)) < 0.15).astype(np.float32)
   trunc = ((rng.random((T, B)) < 0.15) & (term == 0)).astype(np.float32)
-  adv, tgt = compute_gae(r, v, nv, term, trunc, gamma, lam, unroll=unroll)
+  adv, tgt = compute_gae(r, v, nv, term, trunc, gamma, lam)
   ref_adv, ref_tgt = reference_gae(r, v, nv, term, trunc, gamma, lam)
   np.testing.assert_allclose(adv, ref_adv, rtol=1e-5, atol=1e-5)
   np.testing.assert_allclose(tgt, ref_tgt, rtol=1e-5, atol=1e-5)

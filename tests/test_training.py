@@ -211,28 +211,19 @@ def test_negative_posterior_input_noise_is_rejected():
 
 def test_speed_options_train_the_same_run():
   """`minibatch_unroll` changes only how XLA lays out the minibatch loop (bit-identical here);
-  `flat_optimizer` runs the same Adam on raveled parameters, `gae_unroll` and
-  `fuse_value_calls` and `fuse_policy_value` the same loss as straight-line GAE, one value
-  call or one twin policy-value network (equal up to float sums), so every option leaves the trained parameters as the default run's."""
+  `flat_optimizer` runs the same Adam on raveled parameters (equal up to float sums), so both
+  options leave the trained parameters as the default run's."""
   key = jax.random.PRNGKey(0)
   cfg = toy_config(num_minibatches=4, batch_size=8)
   ts_a, m_a = jax.jit(inforl_jax.make_train(cfg))(key)
   ts_u, m_u = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=3)))(key)
   assert _leaves_equal(ts_a.params, ts_u.params) and _leaves_equal(m_a, m_u)
   ts_f, _ = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=8, flat_optimizer=True)))(key)
-  ts_g, _ = jax.jit(inforl_jax.make_train(cfg.replace(gae_unroll=True, fuse_value_calls=True)))(key)
-  ts_t, _ = jax.jit(inforl_jax.make_train(cfg.replace(fuse_policy_value=True)))(key)
-  for ts in (ts_f, ts_g, ts_t):
-    for x, y in zip(jax.tree.leaves((ts_a.params, ts_a.posterior_params)),
-                    jax.tree.leaves((ts.params, ts.posterior_params)), strict=True):
-      np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5)
+  for x, y in zip(jax.tree.leaves((ts_a.params, ts_a.posterior_params)),
+                  jax.tree.leaves((ts_f.params, ts_f.posterior_params)), strict=True):
+    np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5)
   # optax.flatten keeps one raveled moment vector per optimizer, not one per weight array
   assert len(jax.tree.leaves(ts_f.opt_state)) < len(jax.tree.leaves(ts_a.opt_state))
-
-
-def test_fuse_policy_value_needs_equal_hidden_layers():
-  with pytest.raises(inforl_jax.ConfigError, match="fuse_policy_value"):
-    toy_config(fuse_policy_value=True, value_hidden=(32, 16)).resolved()
 
 
 def test_minibatch_unroll_below_one_is_rejected():
