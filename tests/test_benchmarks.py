@@ -1,11 +1,13 @@
-"""The profile benchmark's trace accounting, on a hand-made trace (the benchmark itself needs a
-real device run: benchmarks/profile_iteration.py --cpu-small)."""
+"""The profile benchmark: its trace accounting on a hand-made trace, and a whole run of it on
+the physics-free toy env (the MJX-sized run: benchmarks/profile_iteration.py --cpu-small)."""
 
+import json
 import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
 
+import profile_iteration  # noqa: E402
 from profile_iteration import device_events, kernel_kind, summarize  # noqa: E402
 
 
@@ -49,3 +51,19 @@ def test_cpu_trace_keeps_leaf_thunks():
       {"ph": "X", "pid": 1, "tid": 1, "name": "PjitFunction", "ts": 0, "dur": 40}]}
   events, _ = device_events(trace)
   assert [e["name"] for e in events] == ["dot.1"]
+
+
+def test_profile_iteration_profiles_every_stage_on_the_toy_env(tmp_path):
+  """Rollout, bare physics and learn are traced for the first variant, learn alone for the next;
+  each stage reports the kernels that ran (conftest registers toy_point)."""
+  assert profile_iteration.main(["--env", "toy_point", "--cpu-small", "--variants", "baseline", "bf16",
+                                 "--raw", "--repeats", "1", "--warm-rollouts", "1",
+                                 "--out", str(tmp_path)]) == 0
+  with open(tmp_path / "profile_toy_point_cpu.json") as f:
+    runs = json.load(f)["runs"]
+  first = runs["baseline"]["stages"]
+  assert set(first) == {"rollout", "raw", "learn"} and set(runs["bf16"]["stages"]) == {"learn"}
+  # the rollout steps the same physics and adds the policy, the resets and the stored data
+  assert first["rollout"]["kernels_per_step"] > first["raw"]["kernels_per_step"] > 0
+  assert first["learn"]["minibatch_updates"] == 4 * 4 and first["learn"]["kernels_per_update"] > 0
+  assert runs["baseline"]["warm_rollouts"] == 1
