@@ -197,19 +197,14 @@ def main(argv=None) -> int:
     ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
     return learner, ts, jax.jit(lambda ts, k: learner.rollout(ts, k)), jax.jit(learn_fn)
 
-  def raw_stage(learner):
-    """The physics alone: `steps` vmapped env steps with random actions, from fresh states
-    stepped once through the same scan (so mid-episode, like the warmed rollout)."""
-    env, n = learner.env.env, learner.config.num_envs
-    steps = learner.config.num_unrolls * learner.config.unroll_length
+  def raw_stage(learner, steps: int):
+    """The physics alone: `steps` vmapped env steps with random actions (throughput.py's raw
+    phase), from fresh states stepped once through the same scan (so mid-episode, like the
+    warmed rollout)."""
+    from throughput import random_action_steps
 
-    def raw(state, key):
-      def body(st, k):
-        a = jax.random.uniform(k, (n, env.action_size), minval=-1, maxval=1)
-        return jax.vmap(env.step)(st, a), ()
-      return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
-
-    raw = jax.jit(raw)
+    n = learner.config.num_envs
+    raw = jax.jit(random_action_steps(learner.env.env, n, steps))
     state = learner.env.fresh_states(jax.random.PRNGKey(3), n)
     for k in range(2):  # the second call compiles for a stepped state's types, if they differ
       state = jax.block_until_ready(raw(state, jax.random.PRNGKey(4 + k)))
@@ -241,7 +236,7 @@ def main(argv=None) -> int:
       stages["rollout"] = (rollout, (ts, key_r), 0)
       if args.raw:
         t0 = time.perf_counter()
-        raw, raw_state = raw_stage(learner)
+        raw, raw_state = raw_stage(learner, steps)
         first_call["raw"] = time.perf_counter() - t0
         stages["raw"] = (raw, (raw_state, key_r), 0)
     t0 = time.perf_counter()

@@ -66,16 +66,21 @@ def _block(x):
   return jax.block_until_ready(x)
 
 
-def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
-  """Env steps/s of vmapped `env.step` with uniform random actions, `unroll` steps per call."""
-  reset = jax.jit(jax.vmap(env.reset))
-
+def random_action_steps(env, num_envs: int, steps: int):
+  """`run(state, key) -> state`: `steps` vmapped `env.step`s of `num_envs` envs with uniform
+  random actions, as one `lax.scan` (the bare physics, unjitted)."""
   def run(state, key):
     def body(s, k):
       a = jax.random.uniform(k, (num_envs, env.action_size), minval=-1, maxval=1)
       return jax.vmap(env.step)(s, a), ()
-    return jax.lax.scan(body, state, jax.random.split(key, unroll))[0]
+    return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
+  return run
 
+
+def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
+  """Env steps/s of vmapped `env.step` with uniform random actions, `unroll` steps per call."""
+  reset = jax.jit(jax.vmap(env.reset))
+  run = random_action_steps(env, num_envs, unroll)
   state = inforl_jax.envs.strong_types(_block(reset(jax.random.split(jax.random.PRNGKey(0), num_envs))))
   t0 = time.perf_counter()
   compiled = jax.jit(run, donate_argnums=0).lower(state, jax.random.PRNGKey(1)).compile()

@@ -137,8 +137,8 @@ case "$stage" in
     update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
       --variants ${VARIANTS:-baseline bf16}
     ;;
-  P)  # a profile of ant's iteration stages, and of its updates with bfloat16 networks; the
-     # float32 updates' trace comes back
+  P)  # a profile of ant's iteration stages next to the bare physics (--raw), and of its updates
+     # with bfloat16 networks; the float32 updates' trace comes back
     profile ${PROFILE_S:-170} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} --raw \
       --keep-trace learn
     ;;
