@@ -96,8 +96,10 @@ case "$stage" in
     # lambda 3 next to 30 and needs R for budget. ant_noise: posterior input noise (static, hence
     # its own sweep), which on fetch_reach_4goal made Q' need clearly different behaviour.
     # Each entry: name env weights [more sweep flags].
-    for e in "ant ant_direction 0 20" "ant_noise ant_direction 20 --posterior-input-noise 0.5" \
-             "ant_bf16 ant_direction 20 --network-dtype bfloat16" \
+    # (session 10: ant's lambda = 0 twin shares the noise sweep; noise only changes how Q' is
+    # trained, which lambda = 0 ignores)
+    for e in "ant_noise ant_direction 0 20 --posterior-input-noise 0.5" \
+             "ant_noise1 ant_direction 20 --posterior-input-noise 1.0" \
              "walker walker2d_speed 0 20 50" "humanoid humanoid_speed 0 3 30"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
