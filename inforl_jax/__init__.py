@@ -19,7 +19,7 @@ import envs_mjx  # noqa: E402,F401  (sets the CPU XLA flags before jax starts)
 from inforl_jax.config import Config, ConfigError, preset  # noqa: E402
 from inforl_jax.evaluate import evaluate_run  # noqa: E402
 from inforl_jax.parallel import initialize_distributed  # noqa: E402
-from inforl_jax.sweep import sweep  # noqa: E402
+from inforl_jax.sweep import resume_sweep, sweep  # noqa: E402
 from inforl_jax.training import load, make_learner, make_train, select_device, train  # noqa: E402
 from inforl_jax.update import Hyper, TrainState  # noqa: E402
 
@@ -35,4 +35,4 @@ def config_for(env: str, device: str = "auto", **overrides) -> Config:
 
 __all__ = ["Config", "ConfigError", "Hyper", "TrainState", "config_for", "evaluate_run",
            "initialize_distributed", "load",
-           "make_learner", "make_train", "preset", "select_device", "sweep", "train"]
+           "make_learner", "make_train", "preset", "resume_sweep", "select_device", "sweep", "train"]

@@ -15,6 +15,9 @@ point so that every group reuses one compiled program.
 Written under `<out>/<name>/`: one ordinary run directory per point (config.json,
 metrics.jsonl, tb/, checkpoints/: `inforl_jax.evaluate` works on each), and `sweep.csv`,
 `sweep.json` and `sweep.png` with one row per point.
+
+A sweep stopped by SIGTERM (a time limit) continues as one program again:
+`resume_sweep(sweep_dir)`, or `python -m inforl_jax.sweep --resume SWEEP_DIR`.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from inforl_jax import parallel
+from inforl_jax import checkpoint, parallel
 from inforl_jax.config import Config, ConfigError
 from inforl_jax.training import (
   chunk_iterations,
@@ -109,6 +112,7 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
   Rows: the swept values, final `episode_return` / `episode_length`, `posterior_accuracy`
   (rollout) and `posterior_loss` (MSE for continuous codes, cross-entropy for categorical),
   `steps_per_second` of that point and of its whole group, wall time, and its run directory.
+  A sweep stopped early (SIGTERM) continues with `resume_sweep`.
   """
   base = config.resolved()
   select_device(base.device)
@@ -122,7 +126,90 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
   run_dirs = [os.path.join(sweep_dir, point_name(p, varying)) for p in points]
   if len(set(run_dirs)) != len(run_dirs):
     raise ConfigError("the grid has repeated points (a value listed twice)")
+  return _train_points(base, points, run_dirs, varying, sweep_dir, resumed_at=None,
+                       max_parallel=max_parallel, memory_fraction=memory_fraction,
+                       evaluate=evaluate, quiet=quiet)
 
+
+def resume_sweep(sweep_dir: str, *, total_steps: int | None = None, max_parallel: int = 0,
+                 memory_fraction: float = 0.8, evaluate: bool = False,
+                 quiet: bool = False) -> list[dict]:
+  """Continues every point of a sweep directory from its last checkpoint, trained together as in
+  `sweep` (one vmapped program), to the saved budget or `total_steps`; returns the sweep table.
+
+  Each point restarts exactly as `train(resume=...)` restarts it alone (same env reset key,
+  same loop key), so a resumed sweep equals its points resumed one by one, at a fraction of the
+  device time (separate processes on one GPU lose the vmap). The points must stand at the same
+  iteration, as a sweep stopped by SIGTERM leaves them.
+  """
+  points, run_dirs, varying = _saved_points(sweep_dir)
+  start = _common_iteration(run_dirs)
+  if total_steps is not None and total_steps != points[0].total_steps:
+    done = start * points[0].steps_per_iteration
+    if total_steps < done:
+      raise ConfigError(f"--resume {sweep_dir} --total-steps {total_steps}: the points have "
+                        f"already trained {done:,} steps; give a larger budget")
+    points = [p.replace(total_steps=total_steps) for p in points]
+    for p in points:
+      p.validate()
+    for d, p in zip(run_dirs, points, strict=True):
+      write_config(d, p)
+  base = points[0]
+  select_device(base.device)
+  return _train_points(base, points, run_dirs, varying, sweep_dir, resumed_at=start,
+                       max_parallel=max_parallel, memory_fraction=memory_fraction,
+                       evaluate=evaluate, quiet=quiet)
+
+
+def _saved_points(sweep_dir: str) -> tuple[list[Config], list[str], list[str]]:
+  """The points of a sweep directory (sub-directories with a config.json, in name order), their
+  run directories and the swept fields; the configs must differ only in those."""
+  from inforl_jax.training import config_from_json
+  if not os.path.isdir(sweep_dir):
+    raise ConfigError(f"--resume {sweep_dir}: no such directory")
+  run_dirs = sorted(os.path.join(sweep_dir, d) for d in os.listdir(sweep_dir)
+                    if os.path.isfile(os.path.join(sweep_dir, d, "config.json")))
+  if not run_dirs:
+    raise ConfigError(f"--resume {sweep_dir}: no point directories (with config.json) there, "
+                      f"so not a sweep directory")
+  points = []
+  for d in run_dirs:
+    with open(os.path.join(d, "config.json")) as f:
+      points.append(config_from_json(json.load(f)))
+  swept = ("seed", *SWEPT)
+  shape = {p.replace(**{k: getattr(points[0], k) for k in swept}) for p in points}
+  if len(shape) > 1:
+    raise ConfigError(f"--resume {sweep_dir}: its points differ in more than {', '.join(swept)}, "
+                      f"so they cannot share one program; resume them one by one with "
+                      f"train.py --resume")
+  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
+  return points, run_dirs, varying
+
+
+def _common_iteration(run_dirs: list[str]) -> int:
+  steps = {}
+  for d in run_dirs:
+    ckpt = os.path.join(d, "checkpoints")
+    step = checkpoint.latest_step(ckpt)
+    if step is None:
+      raise checkpoint.CheckpointError(f"{d}: no checkpoint in {ckpt}; nothing to resume from")
+    if checkpoint.is_params_only(ckpt):
+      raise checkpoint.CheckpointError(
+          f"{d}: its checkpoint holds only the trained networks (exported for evaluation, no "
+          f"optimizer state); resume the original sweep directory instead")
+    steps[d] = step
+  if len(set(steps.values())) > 1:
+    at = ", ".join(f"{os.path.basename(d)} {s}" for d, s in steps.items())
+    raise ConfigError(f"the points stand at different iterations ({at}), so they cannot be "
+                      f"resumed as one program; resume them one by one with train.py --resume")
+  return next(iter(steps.values()))
+
+
+def _train_points(base: Config, points: list[Config], run_dirs: list[str], varying: list[str],
+                  sweep_dir: str, *, resumed_at: int | None, max_parallel: int,
+                  memory_fraction: float, evaluate: bool, quiet: bool) -> list[dict]:
+  """Trains `points` (configs of `base`'s shape) in groups that fit, from fresh initial states or
+  (`resumed_at`: the iteration) from each point's checkpoint; writes the sweep table."""
   learner = make_learner(base)
   par = learner.parallel
   chunk = chunk_iterations(base)
@@ -138,6 +225,7 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
     abstract = jax.eval_shape(init, keys)
     hyper = jax.eval_shape(lambda: _stack([Hyper.from_config(base)] * g))
     kw = {}
+    sh = None
     if par is not None:
       sh = par.state_shardings(abstract, lead=1)
       kw = {"in_shardings": (sh, par.replicated, par.replicated),
@@ -145,13 +233,26 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
       init_fn = jax.jit(init, out_shardings=sh)
     else:
       init_fn = jax.jit(init)
-    return init_fn, jax.jit(step, donate_argnums=0, **kw).lower(abstract, keys, hyper).compile()
+    return init_fn, sh, jax.jit(step, donate_argnums=0, **kw).lower(abstract, keys, hyper).compile()
+
+  def restored(padded: list[int], sh):
+    """The group's points as checkpointed, with fresh env batches drawn as `train` does on
+    resume."""
+    template = jax.eval_shape(learner.init, jax.random.PRNGKey(0))
+    states = [checkpoint.restore(os.path.join(run_dirs[i], "checkpoints"), template,
+                                 step=resumed_at).replace(env_state=()) for i in padded]
+    ts = jax.tree.map(lambda *x: jnp.stack(x), *states)
+    key_env = jnp.stack([jax.random.fold_in(run_keys(points[i].seed)[2], resumed_at)
+                         for i in padded])
+    reset = jax.jit(jax.vmap(lambda k: learner.env.reset(k, base.num_envs)))
+    ts = ts.replace(env_state=reset(key_env))
+    return ts if sh is None else jax.device_put(ts, sh)
 
   # Largest group that fits: compile for it and read the program's own memory needs.
   g = min(len(points), max_parallel or len(points))
   t_compile = time.time()
   while True:
-    init_fn, program = compiled_for(g)
+    init_fn, shardings, program = compiled_for(g)
     need = program_bytes(program)
     budget = memory_fraction * _available_bytes()
     if max_parallel or need is None or need <= budget or g == 1:
@@ -159,11 +260,13 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
     g = max(1, math.floor(g * budget / need))
   groups = [list(range(i, min(i + g, len(points)))) for i in range(0, len(points), g)]
   if not quiet:
+    how = "" if resumed_at is None else f", resumed at iteration {resumed_at}"
     print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
-          f"group(s) of {g}; compiled in {time.time() - t_compile:.1f}s", flush=True)
+          f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s", flush=True)
 
-  for i, p in enumerate(points):
-    write_config(run_dirs[i], p)
+  if resumed_at is None:
+    for i, p in enumerate(points):
+      write_config(run_dirs[i], p)
   rows: list[dict] = []
   for gi, idx in enumerate(groups):
     padded = idx + [idx[-1]] * (g - len(idx))
@@ -172,7 +275,7 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
     key_loop = jnp.stack([k[1] for k in keys])
     hyper = _stack([Hyper.from_config(points[i]) for i in padded])
     t0 = time.time()
-    ts = init_fn(key_init)
+    ts = init_fn(key_init) if resumed_at is None else restored(padded, shardings)
 
     def progress(last, total_steps, dt, idx=idx, gi=gi):
       if quiet:
@@ -282,8 +385,10 @@ def plot_table(rows: list[dict], varying: Sequence[str], path: str) -> None:
 
 
 def main(argv=None) -> int:
-  """`python -m inforl_jax.sweep --env ant_direction --seeds 0 1 --posterior-weights 0 1`"""
+  """`python -m inforl_jax.sweep --env ant_direction --seeds 0 1 --posterior-weights 0 1`, or
+  `python -m inforl_jax.sweep --resume SWEEP_DIR [--total-steps N]`"""
   import argparse
+  import dataclasses
   import sys
 
   from inforl_jax.checkpoint import CheckpointError
@@ -295,7 +400,7 @@ def main(argv=None) -> int:
       description="Sweep seeds x lambda x learning rates x entropy cost as one vmapped program; "
                   "writes one run directory per point and sweep.csv/json/png.")
   add_config_args(p)
-  p.add_argument("--seeds", type=int, nargs="+", default=[0])
+  p.add_argument("--seeds", type=int, nargs="+", default=None, help="(default: 0)")
   p.add_argument("--posterior-weights", type=float, nargs="+", default=None)
   p.add_argument("--learning-rates", type=float, nargs="+", default=None)
   p.add_argument("--posterior-learning-rates", type=float, nargs="+", default=None)
@@ -305,15 +410,31 @@ def main(argv=None) -> int:
                  help="points trained at once (0 = as many as fit in device memory)")
   p.add_argument("--evaluate", action="store_true", help="evaluate every point at the end")
   p.add_argument("--quiet", action="store_true")
+  p.add_argument("--resume", metavar="SWEEP_DIR", default=None,
+                 help="continue every point of SWEEP_DIR from its last checkpoint, together "
+                      "(its configs are used; only --total-steps may change)")
   args = p.parse_args(argv)
   parallel.initialize_distributed()
+  grid_flags = ("seeds", "posterior_weights", "learning_rates", "posterior_learning_rates",
+                "entropy_costs")
   try:
-    cfg = config_from_args(args)
-    rows = sweep(cfg, seeds=args.seeds, posterior_weight=args.posterior_weights,
-                 learning_rate=args.learning_rates,
-                 posterior_learning_rate=args.posterior_learning_rates,
-                 entropy_cost=args.entropy_costs, out=cfg.out, name=args.name,
-                 max_parallel=args.max_parallel, evaluate=args.evaluate, quiet=args.quiet)
+    if args.resume:
+      given = [f.name for f in dataclasses.fields(Config)
+               if f.name != "total_steps" and getattr(args, f.name) is not None]
+      given += [k for k in (*grid_flags, "name") if getattr(args, k) not in (None, "")]
+      if given:
+        raise ConfigError(f"--resume takes the configs and grid saved in {args.resume}; only "
+                          f"--total-steps may change (got --{given[0].replace('_', '-')})")
+      rows = resume_sweep(args.resume, total_steps=args.total_steps,
+                          max_parallel=args.max_parallel, evaluate=args.evaluate,
+                          quiet=args.quiet)
+    else:
+      cfg = config_from_args(args)
+      rows = sweep(cfg, seeds=args.seeds or [0], posterior_weight=args.posterior_weights,
+                   learning_rate=args.learning_rates,
+                   posterior_learning_rate=args.posterior_learning_rates,
+                   entropy_cost=args.entropy_costs, out=cfg.out, name=args.name,
+                   max_parallel=args.max_parallel, evaluate=args.evaluate, quiet=args.quiet)
   except (ConfigError, CheckpointError) as e:
     err(str(e))
     return 2

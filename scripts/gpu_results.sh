@@ -57,15 +57,18 @@ evalall() {  # timeout: evaluate every packed point, one process per sweep in pa
   grep -h evaluated $LOGS/eval_*.log | wc -l
   tar czf "$OUT/evaluated.tar.gz" -C /tmp/ev packed; ls -la "$OUT/evaluated.tar.gz"
 }
-resumeall() {  # timeout: continue every point of this machine's /tmp/runs (a warm machine) as its
-               # own process, each stopped by SIGTERM at the limit with a checkpoint
+resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a warm machine), each
+               # as one vmapped process like the sweep that began it, stopped by SIGTERM at the
+               # limit with a checkpoint. (Session 10 resumed every point as its own process:
+               # 9 processes at the 0.15 memory fraction ran out of GPU memory, and at 0.09 the
+               # humanoid points fell from 75k to 16-45k env steps/s each.)
   ls -d /tmp/runs/*/*/checkpoints > /dev/null 2>&1 || { echo "no /tmp/runs here (a fresh machine)"; return 1; }
-  for d in /tmp/runs/*/*/; do
-    timeout -k 40 "$1" python3 train.py --resume "$d" --quiet --no-eval \
-      > "$LOGS/resume_$(basename $(dirname $d))_$(basename $d).log" 2>&1 &
+  for sw in /tmp/runs/*/; do
+    timeout -k 40 "$1" python3 -m inforl_jax.sweep --resume "$sw" --quiet \
+      > "$LOGS/resume_$(basename $sw).log" 2>&1 &
   done
   wait
-  for f in $LOGS/resume_*.log; do echo "== $(basename $f): $(tail -n1 $f)"; done
+  for f in $LOGS/resume_*.log; do echo "== $(basename $f)"; tail -n4 $f; done
 }
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
   rm -rf /tmp/packed  # a re-pack after R replaces the earlier export

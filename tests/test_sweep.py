@@ -107,3 +107,41 @@ def test_distributed_start_is_asked_for_only_by_the_environment():
   assert distributed_requested({"SLURM_NTASKS": "4"})
   assert distributed_requested({"JAX_COORDINATOR_ADDRESS": "host0:1234"})
   assert distributed_requested({"OMPI_COMM_WORLD_SIZE": "2"})
+
+
+def test_resumed_sweep_equals_its_points_resumed_one_by_one(grid, tmp_path, capsys):
+  import shutil
+
+  from inforl_jax.checkpoint import CheckpointError
+  from inforl_jax.sweep import main, resume_sweep
+  sweep_dir, rows = grid
+  more = toy_config().total_steps * 5 // 3  # 3 -> 5 iterations
+  together = tmp_path / "together"
+  shutil.copytree(sweep_dir, together)
+  resumed = resume_sweep(str(together), total_steps=more, quiet=True)
+  assert [(r["seed"], r["posterior_weight"], r["group_size"]) for r in resumed] == [
+      (r["seed"], r["posterior_weight"], 4) for r in rows]
+  for r in resumed:
+    assert r["env_steps"] == more
+    alone = tmp_path / ("alone_" + r["run_dir"].rsplit("/", 1)[-1])
+    shutil.copytree(sweep_dir / r["run_dir"].rsplit("/", 1)[-1], alone)
+    s = inforl_jax.train(resume=str(alone), quiet=True, evaluate=False, total_steps=more)
+    for k, m in ROW_KEYS.items():
+      assert np.isclose(r[k], s["final"][m], rtol=1e-4, atol=1e-5, equal_nan=True), k
+    assert _close(inforl_jax.load(r["run_dir"])[1].params, inforl_jax.load(str(alone))[1].params)
+  assert len(json.loads((together / "sweep.json").read_text())["rows"]) == 4
+
+  # Points at different iterations, and only config flags that the saved sweep fixes, are refused
+  # before anything is written.
+  (together / "s0-pw0" / "checkpoints" / "5").rename(together / "s0-pw0" / "checkpoints" / "x")
+  before = (together / "s0-pw0" / "metrics.jsonl").read_text()
+  with pytest.raises(ConfigError, match="different iterations"):
+    resume_sweep(str(together), total_steps=more * 2, quiet=True)
+  assert (together / "s0-pw0" / "metrics.jsonl").read_text() == before
+  shutil.rmtree(together / "s1-pw0" / "checkpoints")
+  with pytest.raises(CheckpointError, match="s1-pw0: no checkpoint"):
+    resume_sweep(str(together), quiet=True)
+  assert main(["--resume", str(together), "--num-envs", "8"]) == 2
+  assert "only --total-steps may change (got --num-envs)" in capsys.readouterr().err
+  assert main(["--resume", str(tmp_path / "missing")]) == 2
+  assert "no such directory" in capsys.readouterr().err
