@@ -16,6 +16,9 @@ after another on the same device:
   bf16            network_dtype=bfloat16: the MLPs' matmuls and activations in bfloat16 (half
                   the bytes of every activation the updates read and write)
   bf16_unroll8_flat     bfloat16 plus both options
+  full_restart    full_restart=True: finished slots restart by selecting every field of the
+                  physics state, as Brax's AutoResetWrapper does (the default selects only
+                  the ~16 fields the next step reads)
 
 Each variant reports env steps/s, compile time, and one iteration split into rollout and the
 rest; the table gives every variant's speed relative to `baseline` measured in this run.
@@ -45,6 +48,9 @@ VARIANTS = {  # name -> (Config overrides, use command buffers for loops)
     "cmdbuf": ({}, True),
     "cmdbuf_unroll8_flat": ({"minibatch_unroll": 8, "flat_optimizer": True}, True),
     "bf16": ({"network_dtype": "bfloat16"}, False),
+    # the rollout's restart: every physics field selected (Brax's way) against the default, only
+    # those the next step reads (envs.MJX_RESTART_FIELDS)
+    "full_restart": ({"full_restart": True}, False),
     "bf16_unroll8_flat": ({"network_dtype": "bfloat16", "minibatch_unroll": 8,
                            "flat_optimizer": True}, False),
 }

@@ -199,6 +199,11 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     """(N, 3) float32 goal positions, in observation order."""
     return self._goals.copy()
 
+  restart_reads = ("xpos", "xquat")
+  """Pipeline-state fields `step` reads before the physics recomputes them (the gripper pose the
+  mocap target is set from), which a restarted slot must therefore take from its fresh state
+  (see `inforl_jax.envs.MJX_RESTART_FIELDS`)."""
+
   def reset(self, rng: jax.Array) -> State:
     del rng  # deterministic, see the class docstring
     ps = jax.tree.map(jnp.asarray, self._reset_ps)

@@ -103,6 +103,12 @@ class Config:
   (`optax.flatten`), so an update is a few large kernels instead of a few per weight array. Same
   update rule; floating-point sums may differ in the last bits."""
 
+  full_restart: bool = False
+  """Restart a finished slot by selecting every field of its physics state from the fresh one
+  (Brax's `AutoResetWrapper` does so) instead of only those the next step reads before it
+  recomputes them (`envs.MJX_RESTART_FIELDS`): the same trajectories (tests/test_wrapper.py), with
+  ~100 per-field selects per env step more. For speed comparisons."""
+
   network_dtype: str = "float32"
   """Compute dtype of the three MLPs' matmuls and activations: `float32` or `bfloat16` (half
   the bytes per activation; parameters, optimizer, log-probs and losses stay float32). Not the

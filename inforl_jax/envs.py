@@ -26,6 +26,17 @@ from inforl_jax.latent import LatentPrior
 
 WRAPPER_KEYS = ("code", "steps", "truncation", "episode_return")
 
+MJX_RESTART_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "qfrc_applied",
+                      "xfrc_applied", "mocap_pos", "mocap_quat", "eq_active", "userdata",
+                      "q", "qd", "x", "xd")
+"""What a restarted slot takes from its fresh state in a Brax MJX pipeline state: the fields
+that `mjx.step` reads before it overwrites them, and Brax's q, qd, x, xd, which the envs read
+from the state they step from (an env adds any other such field in its `restart_reads`, e.g.
+Fetch's gripper pose). Everything else (contacts, constraint Jacobians, mass matrix, ...; ~90 of
+the ~104 leaves) is recomputed by the next step, so it may keep the finished episode's values:
+tests/test_wrapper.py checks, for every registered env, that a restarted slot then steps
+exactly as from the whole fresh state, even with those stale fields set to NaN."""
+
 
 @struct.dataclass
 class StepOutput:
@@ -63,6 +74,29 @@ def _where(done: jax.Array, a, b):
   return jax.tree.map(sel, a, b)
 
 
+def restart_fields(env, pipeline_state) -> tuple[str, ...] | None:
+  """The pipeline-state fields a restart must select (`MJX_RESTART_FIELDS` plus the env's
+  `restart_reads`), or None (select everything) for a pipeline other than MJX's."""
+  from mujoco import mjx  # here, not at import: envs_mjx quiets mjx's import first
+
+  if not isinstance(pipeline_state, mjx.Data):
+    return None
+  wanted = MJX_RESTART_FIELDS + tuple(getattr(env, "restart_reads", ()))
+  return tuple(f for f in wanted if hasattr(pipeline_state, f))
+
+
+def restart(done: jax.Array, fresh: State, state: State, fields: tuple[str, ...] | None) -> State:
+  """`fresh` where `done`, else `state`, per slot; of the pipeline state only `fields` are
+  selected (all if None), the rest keep `state`'s values for the next step to recompute."""
+  if fields is None:
+    return _where(done, fresh, state)
+  ps = state.pipeline_state.replace(**{
+      f: _where(done, getattr(fresh.pipeline_state, f), getattr(state.pipeline_state, f))
+      for f in fields})
+  rest = _where(done, fresh.replace(pipeline_state=()), state.replace(pipeline_state=()))
+  return rest.replace(pipeline_state=ps)
+
+
 def _all_finite(x: jax.Array) -> jax.Array:
   return jnp.all(jnp.isfinite(x.reshape(x.shape[0], -1)), axis=-1)
 
@@ -80,10 +114,13 @@ def physics_finite(state: State) -> jax.Array:
 class TrainingEnv:
   """A batch of `num_envs` copies of `env` with codes from `prior`."""
 
-  def __init__(self, env, prior: LatentPrior, episode_length: int):
+  def __init__(self, env, prior: LatentPrior, episode_length: int, full_restart: bool = False):
+    """`full_restart`: restart finished slots from every field of the fresh physics state (see
+    `Config.full_restart`)."""
     self.env = env
     self.prior = prior
     self.episode_length = episode_length
+    self.full_restart = full_restart
 
   @property
   def obs_size(self) -> int:
@@ -124,7 +161,8 @@ class TrainingEnv:
     done = (termination + truncation) > 0
     episode_return = own["episode_return"] + reward
 
-    restarted = _where(done, pool, nxt.replace(obs=next_obs))
+    fields = None if self.full_restart else restart_fields(self.env, nxt.pipeline_state)
+    restarted = restart(done, pool, nxt.replace(obs=next_obs), fields)
     info = dict(
         restarted.info,
         code=jnp.where(done[:, None], self.prior.sample(key, (done.shape[0],)), own["code"]),

@@ -29,7 +29,7 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   config = config.resolved()
   env = envs_mjx.make(config.env)
   prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min)
-  tenv = TrainingEnv(env, prior, config.episode_length)
+  tenv = TrainingEnv(env, prior, config.episode_length, full_restart=config.full_restart)
   networks = make_networks(tenv.obs_size, tenv.action_size, prior.size, prior.posterior_size,
                            config.policy_hidden, config.value_hidden, config.posterior_hidden,
                            config.network_dtype)

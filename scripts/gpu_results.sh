@@ -140,7 +140,7 @@ case "$stage" in
   U)  # the update path's speed options on ant (~55 s a variant: 20 s start, 28 s compile;
        # session 7 measured unroll8_flat and command buffers: no gain)
     update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
-      --variants ${VARIANTS:-baseline bf16}
+      --variants ${VARIANTS:-baseline full_restart bf16}
     ;;
   P)  # a profile of ant's iteration stages next to the bare physics (--raw), and of its updates
      # with bfloat16 networks; the float32 updates' trace comes back

@@ -3,10 +3,13 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import envs_mjx
-from inforl_jax.envs import TrainingEnv
+from inforl_jax.envs import TrainingEnv, restart, restart_fields
 from inforl_jax.latent import make_prior
+
+from conftest import MJX_ENVS
 
 B = 64
 
@@ -95,3 +98,46 @@ def test_categorical_codes_are_one_hot_per_slot():
     np.testing.assert_array_equal(c.sum(-1), 1.0)
   firsts = np.stack([np.asarray(s.info["code"]) for s in states]).argmax(-1)  # [steps, B]
   assert (firsts[1:] != firsts[:-1]).any()  # redrawn every step (episode_length 1)
+
+
+@pytest.mark.parametrize("name", MJX_ENVS)
+def test_partial_restart_steps_exactly_as_the_whole_fresh_state(name, compiled_env):
+  """A restart selects only `restart_fields` of the physics state; the rest keeps the finished
+  episode's values. Set those to NaN: the restarted slot must still step bit for bit as the
+  fresh state itself, so the next step reads none of them before recomputing it."""
+  env, reset, step = compiled_env(name)
+  actions = jax.random.uniform(jax.random.PRNGKey(5), (13, env.action_size), minval=-1, maxval=1)
+  finished = reset(jax.random.PRNGKey(1))
+  for a in actions[:10]:
+    finished = step(finished, a)
+  fresh = reset(jax.random.PRNGKey(2))
+  fields = restart_fields(env, fresh.pipeline_state)
+  assert fields is not None and {"qpos", "qvel", "qacc_warmstart"} <= set(fields)
+  stale = finished.replace(pipeline_state=jax.tree.map(
+      lambda x: jnp.full_like(x, jnp.nan) if jnp.issubdtype(x.dtype, jnp.floating) else x,
+      finished.pipeline_state))
+  batch = lambda s: jax.tree.map(lambda x: x[None], s)  # noqa: E731
+  restarted = jax.tree.map(lambda x: x[0], restart(jnp.array([True]), batch(fresh), batch(stale),
+                                                   fields))
+  a_fresh, a_restarted = fresh, restarted
+  for a in actions[10:]:
+    a_fresh, a_restarted = step(a_fresh, a), step(a_restarted, a)
+  same = lambda x, y: np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)  # noqa: E731
+  untouched = []
+  for (path, x), y, x0, y0 in zip(jax.tree_util.tree_leaves_with_path(a_fresh),
+                                  jax.tree.leaves(a_restarted), jax.tree.leaves(fresh),
+                                  jax.tree.leaves(restarted), strict=True):
+    if same(x, y):
+      continue
+    # A field no step ever writes (e.g. inverse-dynamics outputs) keeps its NaN; had the step
+    # read it, the NaN would have reached the fields compared above.
+    assert same(x, x0) and same(y, y0), jax.tree_util.keystr(path)
+    untouched.append(jax.tree_util.keystr(path))
+  assert len(untouched) <= 8, untouched
+  assert np.all(np.isfinite(np.asarray(a_restarted.obs)))
+  assert np.isfinite(float(a_restarted.reward))
+
+
+def test_toy_env_restarts_whole_states():
+  tenv = _wrapped()
+  assert restart_fields(tenv.env, tenv.fresh_states(jax.random.PRNGKey(0), 2).pipeline_state) is None
