@@ -62,7 +62,11 @@ resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a wa
                # limit with a checkpoint. (Session 10 resumed every point as its own process:
                # 9 processes at the 0.15 memory fraction ran out of GPU memory, and at 0.09 the
                # humanoid points fell from 75k to 16-45k env steps/s each.)
-  ls -d /tmp/runs/*/*/checkpoints > /dev/null 2>&1 || { echo "no /tmp/runs here (a fresh machine)"; return 1; }
+  # a fresh machine continues what an earlier call or session brought back (carry .gpu_in)
+  if [ ! -d /tmp/runs ] && [ -f .gpu_in/full_runs.tar.gz ]; then
+    tar xzf .gpu_in/full_runs.tar.gz -C /tmp && echo "unpacked .gpu_in/full_runs.tar.gz"
+  fi
+  ls -d /tmp/runs/*/*/checkpoints > /dev/null 2>&1 || { echo "no /tmp/runs here (a fresh machine without .gpu_in/full_runs.tar.gz)"; return 1; }
   for sw in /tmp/runs/*/; do
     timeout -k 40 "$1" python3 -m inforl_jax.sweep --resume "$sw" --quiet \
       > "$LOGS/resume_$(basename $sw).log" 2>&1 &
@@ -70,8 +74,10 @@ resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a wa
   wait
   for f in $LOGS/resume_*.log; do echo "== $(basename $f)"; tail -n4 $f; done
 }
-pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball
-  rm -rf /tmp/packed  # a re-pack after R replaces the earlier export
+pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball;
+          # and every point resumable (its last checkpoint with optimizer state, config, metrics)
+          # as full_runs.tar.gz: put it in .gpu_in/ and carry that for R on a fresh machine
+  rm -rf /tmp/packed /tmp/full  # a re-pack after R replaces the earlier export
   python3 - <<'PY'
 import glob, os, shutil
 from inforl_jax.export import export_run
@@ -83,10 +89,23 @@ for cfg in glob.glob("/tmp/runs/*/*/config.json"):
   except Exception as e:  # a point killed before its first checkpoint
     print("not exported:", src, type(e).__name__, e)
 for f in glob.glob("/tmp/runs/*/sweep.*"):
-  os.makedirs(os.path.dirname(f.replace("/tmp/runs", "/tmp/packed")), exist_ok=True)
-  shutil.copy2(f, f.replace("/tmp/runs", "/tmp/packed"))
+  for root in ("/tmp/packed", "/tmp/full/runs"):
+    os.makedirs(os.path.dirname(f.replace("/tmp/runs", root)), exist_ok=True)
+    shutil.copy2(f, f.replace("/tmp/runs", root))
+from inforl_jax import checkpoint
+for cfg in glob.glob("/tmp/runs/*/*/config.json"):
+  src = os.path.dirname(cfg)
+  step = checkpoint.latest_step(os.path.join(src, "checkpoints"))
+  if step is None:
+    continue
+  dst = src.replace("/tmp/runs", "/tmp/full/runs")
+  shutil.copytree(os.path.join(src, "checkpoints", str(step)), os.path.join(dst, "checkpoints", str(step)))
+  for f in ("config.json", "metrics.jsonl", "run_info.json"):
+    if os.path.exists(os.path.join(src, f)):
+      shutil.copy2(os.path.join(src, f), dst)
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
+  tar czf "$OUT/full_runs.tar.gz" -C /tmp/full runs; ls -la "$OUT/full_runs.tar.gz"
 }
 for stage in "$@"; do
 case "$stage" in
@@ -147,7 +166,10 @@ case "$stage" in
     profile ${PROFILE_S:-170} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} --raw \
       --keep-trace learn
     ;;
-  R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds
+  R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds;
+      # on a fresh machine (a later session) from .gpu_in/full_runs.tar.gz, a previous pack's
+      # resumable tarball, carried with the wheels (carry [".whl", ".gpu_in"]: 32 MB of wheels
+      # and ~2.6 MB per point, within carry's 64 MiB)
     resumeall ${TRAIN_S:-360} && pack
     ;;
   S) svs 140 ;;  # the sweep against separate runs (measured: benchmarks/results/gpu_h100/)
