@@ -6,7 +6,9 @@ stay fixed per slot forever. Here a pool of freshly sampled reset states (one pe
 rebuilt at the start of every training iteration and finished episodes restart from their slot's
 pool entry, with a new code drawn at the moment of the reset. (A slot whose episodes end twice
 within one iteration starts both from the same pool state, with different codes; an iteration
-is short against an episode.)
+is short against an episode.) A restart copies only the physics fields the next step reads
+(`MJX_RESTART_FIELDS`), so right after one, a slot's derived physics fields (contacts, `xpos`,
+...) still hold the finished episode's values; its obs, q, qd, x and xd are the fresh ones.
 
 Wrapper bookkeeping lives in `state.info` next to the env's own entries:
   code            `[B, code_size]` the code of the episode now running in each slot
