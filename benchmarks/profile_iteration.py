@@ -25,6 +25,7 @@ arithmetic or memory traffic.
 
     python benchmarks/profile_iteration.py --env ant_direction           # GPU preset config
     python benchmarks/profile_iteration.py --env ant_direction --variants baseline bf16
+    python benchmarks/profile_iteration.py --env ant_direction --variants baseline full_restart
     python benchmarks/profile_iteration.py --cpu-small                   # a minute on 2 cores
 """
 
@@ -48,6 +49,8 @@ sys.path.insert(0, HERE)
 from update_path import VARIANTS  # noqa: E402  (named Config overrides, shared)
 
 PROFILED = [name for name, (_, xla_flags) in VARIANTS.items() if not xla_flags]
+ROLLOUT_OPTIONS = ("full_restart",)
+"""Config fields that change the rollout: a variant setting one gets its own rollout profiled."""
 
 KINDS = (  # (kind, substrings of a kernel name), first match wins
     ("matmul", ("gemm", "cutlass", "xmma", "cublas", "matmul", "dot", "ynn", "wgmma")),
@@ -225,30 +228,38 @@ def main(argv=None) -> int:
     steps = cfg.num_unrolls * cfg.unroll_length
     first_call: dict = {}
     stages: dict = {}
-    if data is None:  # the first variant: its rollout is profiled and feeds every learn stage
+    # The first variant's rollout is profiled and feeds every later learn stage; a later variant
+    # that changes the rollout (ROLLOUT_OPTIONS) profiles its own rollout and learns on its data.
+    if data is None or set(VARIANTS[variant][0]) & set(ROLLOUT_OPTIONS):
       t0 = time.perf_counter()
-      env_state, data = jax.block_until_ready(rollout(ts, key_r))
+      env_state, vdata = jax.block_until_ready(rollout(ts, key_r))
       first_call["rollout"] = time.perf_counter() - t0
       for w in range(args.warm_rollouts):
         ts = ts.replace(env_state=env_state)
-        env_state, data = jax.block_until_ready(rollout(ts, jax.random.fold_in(key_r, w)))
+        env_state, vdata = jax.block_until_ready(rollout(ts, jax.random.fold_in(key_r, w)))
       ts = ts.replace(env_state=env_state) if args.warm_rollouts else ts
       stages["rollout"] = (rollout, (ts, key_r), 0)
-      if args.raw:
+      if data is None:
+        data, shared_env_state = vdata, env_state
+      if args.raw and i == 0:
         t0 = time.perf_counter()
         raw, raw_state = raw_stage(learner, steps)
         first_call["raw"] = time.perf_counter() - t0
         stages["raw"] = (raw, (raw_state, key_r), 0)
+    else:
+      env_state, vdata = shared_env_state, data
+    data_for_learn = vdata
     t0 = time.perf_counter()
-    jax.block_until_ready(learn(ts, env_state, data, key_l))
+    jax.block_until_ready(learn(ts, env_state, data_for_learn, key_l))
     first_call["learn"] = time.perf_counter() - t0
-    stages["learn"] = (learn, (ts, env_state, data, key_l), cfg.num_minibatches * cfg.num_updates_per_batch)
+    stages["learn"] = (learn, (ts, env_state, data_for_learn, key_l),
+                       cfg.num_minibatches * cfg.num_updates_per_batch)
     run: dict = {"first_call_s": first_call, "stages": {},
                  "config": {k: getattr(cfg, k) for k in (
                      "num_envs", "unroll_length", "batch_size", "num_minibatches",
                      "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
-                     "network_dtype", "minibatch_unroll", "flat_optimizer", "policy_hidden",
-                     "posterior_hidden")}}
+                     "network_dtype", "minibatch_unroll", "flat_optimizer", "full_restart",
+                     "policy_hidden", "posterior_hidden")}}
     for name, (fn, fargs, n_upd) in stages.items():
       wall = timed(fn, fargs, args.repeats)
       trace, path = traced(fn, fargs, os.path.join(tmp, f"{variant}_{name}"))
@@ -274,7 +285,8 @@ def main(argv=None) -> int:
   print(f"{'variant':16s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
         f"{'kern/upd':>8s} {'kern/step':>9s} {'us/kernel':>9s} {'steps/s':>10s}")
   for variant, run in report["runs"].items():
-    sps = first["config"]["steps_per_iteration"] / (1e-3 * (rollout_ms + run["stages"]["learn"]["wall_ms"]))
+    own_rollout_ms = run["stages"].get("rollout", {}).get("wall_ms", rollout_ms)
+    sps = first["config"]["steps_per_iteration"] / (1e-3 * (own_rollout_ms + run["stages"]["learn"]["wall_ms"]))
     for name, s in run["stages"].items():
       print(f"{variant:16s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
             f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "

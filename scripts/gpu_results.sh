@@ -161,9 +161,10 @@ case "$stage" in
     update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
       --variants ${VARIANTS:-baseline full_restart bf16}
     ;;
-  P)  # a profile of ant's iteration stages next to the bare physics (--raw), and of its updates
-     # with bfloat16 networks; the float32 updates' trace comes back
-    profile ${PROFILE_S:-170} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline bf16} --raw \
+  P)  # a profile of ant's iteration stages next to the bare physics (--raw), and of the rollout
+     # with Brax-style full restarts (session 10: the default restart selects 16 fields, not
+     # ~104); the learn stage's trace comes back
+    profile ${PROFILE_S:-200} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline full_restart} --raw \
       --keep-trace learn
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds;

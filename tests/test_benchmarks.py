@@ -54,15 +54,18 @@ def test_cpu_trace_keeps_leaf_thunks():
 
 
 def test_profile_iteration_profiles_every_stage_on_the_toy_env(tmp_path):
-  """Rollout, bare physics and learn are traced for the first variant, learn alone for the next;
-  each stage reports the kernels that ran (conftest registers toy_point)."""
+  """Rollout, bare physics and learn are traced for the first variant, learn alone for the next,
+  rollout and learn for one that changes the rollout; each stage reports the kernels that ran
+  (conftest registers toy_point)."""
   assert profile_iteration.main(["--env", "toy_point", "--cpu-small", "--variants", "baseline", "bf16",
-                                 "--raw", "--repeats", "1", "--warm-rollouts", "1",
+                                 "full_restart", "--raw", "--repeats", "1", "--warm-rollouts", "1",
                                  "--out", str(tmp_path)]) == 0
   with open(tmp_path / "profile_toy_point_cpu.json") as f:
     runs = json.load(f)["runs"]
   first = runs["baseline"]["stages"]
   assert set(first) == {"rollout", "raw", "learn"} and set(runs["bf16"]["stages"]) == {"learn"}
+  assert set(runs["full_restart"]["stages"]) == {"rollout", "learn"}
+  assert runs["full_restart"]["config"]["full_restart"] is True
   # the rollout steps the same physics and adds the policy, the resets and the stored data
   assert first["rollout"]["kernels_per_step"] > first["raw"]["kernels_per_step"] > 0
   assert first["learn"]["minibatch_updates"] == 4 * 4 and first["learn"]["kernels_per_update"] > 0
