@@ -119,10 +119,12 @@ case "$stage" in
     # its own sweep), which on fetch_reach_4goal made Q' need clearly different behaviour.
     # Each entry: name env weights [more sweep flags].
     # (session 10: ant's lambda = 0 twin shares the noise sweep; noise only changes how Q' is
-    # trained, which lambda = 0 ignores)
+    # trained, which lambda = 0 ignores. Noise 0.5 ordered the fan best, 1.0 was worse. The
+    # walker's speed ratio shrank from 62M to 92M steps at lambda 20, and lambda 50 spread it
+    # less: next, a larger entropy cost to keep the slow and fast gaits apart.)
     for e in "ant_noise ant_direction 0 20 --posterior-input-noise 0.5" \
-             "ant_noise1 ant_direction 20 --posterior-input-noise 1.0" \
-             "walker walker2d_speed 0 20 50" "humanoid humanoid_speed 0 3 30"; do
+             "walker walker2d_speed 0 20 --entropy-costs 0.001 0.01" \
+             "humanoid humanoid_speed 0 3 30"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
