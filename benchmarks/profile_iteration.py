@@ -248,11 +248,10 @@ def main(argv=None) -> int:
         stages["raw"] = (raw, (raw_state, key_r), 0)
     else:
       env_state, vdata = shared_env_state, data
-    data_for_learn = vdata
     t0 = time.perf_counter()
-    jax.block_until_ready(learn(ts, env_state, data_for_learn, key_l))
+    jax.block_until_ready(learn(ts, env_state, vdata, key_l))
     first_call["learn"] = time.perf_counter() - t0
-    stages["learn"] = (learn, (ts, env_state, data_for_learn, key_l),
+    stages["learn"] = (learn, (ts, env_state, vdata, key_l),
                        cfg.num_minibatches * cfg.num_updates_per_batch)
     run: dict = {"first_call_s": first_call, "stages": {},
                  "config": {k: getattr(cfg, k) for k in (

@@ -40,6 +40,7 @@ from inforl_jax.training import (
   chunk_iterations,
   host_loop,
   make_learner,
+  resumable,
   run_keys,
   select_device,
   write_config,
@@ -142,29 +143,6 @@ def resume_sweep(sweep_dir: str, *, total_steps: int | None = None, max_parallel
   device time (separate processes on one GPU lose the vmap). The points must stand at the same
   iteration, as a sweep stopped by SIGTERM leaves them.
   """
-  points, run_dirs, varying = _saved_points(sweep_dir)
-  start = _common_iteration(run_dirs)
-  if total_steps is not None and total_steps != points[0].total_steps:
-    done = start * points[0].steps_per_iteration
-    if total_steps < done:
-      raise ConfigError(f"--resume {sweep_dir} --total-steps {total_steps}: the points have "
-                        f"already trained {done:,} steps; give a larger budget")
-    points = [p.replace(total_steps=total_steps) for p in points]
-    for p in points:
-      p.validate()
-    for d, p in zip(run_dirs, points, strict=True):
-      write_config(d, p)
-  base = points[0]
-  select_device(base.device)
-  return _train_points(base, points, run_dirs, varying, sweep_dir, resumed_at=start,
-                       max_parallel=max_parallel, memory_fraction=memory_fraction,
-                       evaluate=evaluate, quiet=quiet)
-
-
-def _saved_points(sweep_dir: str) -> tuple[list[Config], list[str], list[str]]:
-  """The points of a sweep directory (sub-directories with a config.json, in name order), their
-  run directories and the swept fields; the configs must differ only in those."""
-  from inforl_jax.training import config_from_json
   if not os.path.isdir(sweep_dir):
     raise ConfigError(f"--resume {sweep_dir}: no such directory")
   run_dirs = sorted(os.path.join(sweep_dir, d) for d in os.listdir(sweep_dir)
@@ -172,37 +150,27 @@ def _saved_points(sweep_dir: str) -> tuple[list[Config], list[str], list[str]]:
   if not run_dirs:
     raise ConfigError(f"--resume {sweep_dir}: no point directories (with config.json) there, "
                       f"so not a sweep directory")
-  points = []
-  for d in run_dirs:
-    with open(os.path.join(d, "config.json")) as f:
-      points.append(config_from_json(json.load(f)))
+  # Every point is checked as `train(resume=...)` checks a run; nothing is written until all pass.
+  points, iterations, changed = zip(*(resumable(d, total_steps=total_steps) for d in run_dirs),
+                                    strict=True)
   swept = ("seed", *SWEPT)
-  shape = {p.replace(**{k: getattr(points[0], k) for k in swept}) for p in points}
-  if len(shape) > 1:
+  if len({p.replace(**{k: getattr(points[0], k) for k in swept}) for p in points}) > 1:
     raise ConfigError(f"--resume {sweep_dir}: its points differ in more than {', '.join(swept)}, "
                       f"so they cannot share one program; resume them one by one with "
                       f"train.py --resume")
-  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
-  return points, run_dirs, varying
-
-
-def _common_iteration(run_dirs: list[str]) -> int:
-  steps = {}
-  for d in run_dirs:
-    ckpt = os.path.join(d, "checkpoints")
-    step = checkpoint.latest_step(ckpt)
-    if step is None:
-      raise checkpoint.CheckpointError(f"{d}: no checkpoint in {ckpt}; nothing to resume from")
-    if checkpoint.is_params_only(ckpt):
-      raise checkpoint.CheckpointError(
-          f"{d}: its checkpoint holds only the trained networks (exported for evaluation, no "
-          f"optimizer state); resume the original sweep directory instead")
-    steps[d] = step
-  if len(set(steps.values())) > 1:
-    at = ", ".join(f"{os.path.basename(d)} {s}" for d, s in steps.items())
+  if len(set(iterations)) > 1:
+    at = ", ".join(f"{os.path.basename(d)} {i}" for d, i in zip(run_dirs, iterations, strict=True))
     raise ConfigError(f"the points stand at different iterations ({at}), so they cannot be "
                       f"resumed as one program; resume them one by one with train.py --resume")
-  return next(iter(steps.values()))
+  for d, p, c in zip(run_dirs, points, changed, strict=True):
+    if c:
+      write_config(d, p)
+  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
+  base = points[0]
+  select_device(base.device)
+  return _train_points(base, list(points), run_dirs, varying, sweep_dir, resumed_at=iterations[0],
+                       max_parallel=max_parallel, memory_fraction=memory_fraction,
+                       evaluate=evaluate, quiet=quiet)
 
 
 def _train_points(base: Config, points: list[Config], run_dirs: list[str], varying: list[str],

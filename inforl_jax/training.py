@@ -102,31 +102,8 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
   over them (see `parallel.py`).
   """
   if resume is not None:
-    cfg_path = os.path.join(resume, "config.json")
-    if not os.path.isfile(cfg_path):
-      raise ConfigError(f"--resume {resume}: no config.json there, so not a run directory")
-    done_iterations = checkpoint.latest_step(os.path.join(resume, "checkpoints"))
-    if done_iterations is None:
-      raise checkpoint.CheckpointError(f"--resume {resume}: no checkpoint in "
-                                       f"{resume}/checkpoints; nothing to resume from")
-    if checkpoint.is_params_only(os.path.join(resume, "checkpoints")):
-      raise checkpoint.CheckpointError(
-          f"--resume {resume}: its checkpoint holds only the trained networks (exported for "
-          f"evaluation, no optimizer state); resume the original run directory instead")
-    with open(cfg_path) as f:
-      config = config_from_json(json.load(f))
-    changes = {}
-    if num_devices is not None and num_devices != config.num_devices:
-      changes["num_devices"] = num_devices
-    if total_steps is not None and total_steps != config.total_steps:
-      done = done_iterations * config.steps_per_iteration
-      if total_steps < done:
-        raise ConfigError(f"--resume {resume} --total-steps {total_steps}: the run has already "
-                          f"trained {done:,} steps; give a larger budget")
-      changes["total_steps"] = total_steps
-    if changes:
-      config = config.replace(**changes)
-      config.validate()
+    config, _, changed = resumable(resume, num_devices=num_devices, total_steps=total_steps)
+    if changed:
       write_config(resume, config)
     run_dir = resume
   else:
@@ -174,6 +151,40 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     summary["evaluation"] = evaluate_run(run_dir, learner=learner, ts=ts, quiet=quiet,
                                          episodes=config.eval_episodes or None)
   return summary
+
+
+def resumable(run_dir: str, *, num_devices: int | None = None,
+              total_steps: int | None = None) -> tuple[Config, int, bool]:
+  """What resuming `run_dir` starts from: its saved config (with `num_devices` and
+  `total_steps` if given and different), the iteration of its last checkpoint, and whether the
+  config changed (the caller writes it). Raises a ConfigError or CheckpointError that says what
+  to do; writes nothing."""
+  cfg_path = os.path.join(run_dir, "config.json")
+  if not os.path.isfile(cfg_path):
+    raise ConfigError(f"--resume {run_dir}: no config.json there, so not a run directory")
+  done_iterations = checkpoint.latest_step(os.path.join(run_dir, "checkpoints"))
+  if done_iterations is None:
+    raise checkpoint.CheckpointError(f"--resume {run_dir}: no checkpoint in "
+                                     f"{run_dir}/checkpoints; nothing to resume from")
+  if checkpoint.is_params_only(os.path.join(run_dir, "checkpoints")):
+    raise checkpoint.CheckpointError(
+        f"--resume {run_dir}: its checkpoint holds only the trained networks (exported for "
+        f"evaluation, no optimizer state); resume the original run directory instead")
+  with open(cfg_path) as f:
+    config = config_from_json(json.load(f))
+  changes = {}
+  if num_devices is not None and num_devices != config.num_devices:
+    changes["num_devices"] = num_devices
+  if total_steps is not None and total_steps != config.total_steps:
+    done = done_iterations * config.steps_per_iteration
+    if total_steps < done:
+      raise ConfigError(f"--resume {run_dir} --total-steps {total_steps}: the run has already "
+                        f"trained {done:,} steps; give a larger budget")
+    changes["total_steps"] = total_steps
+  if changes:
+    config = config.replace(**changes)
+    config.validate()
+  return config, done_iterations, bool(changes)
 
 
 def run_keys(seed: int) -> tuple[jax.Array, jax.Array, jax.Array]:

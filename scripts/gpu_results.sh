@@ -80,29 +80,25 @@ pack() {  # every point exported params-only (1/3 the size) plus the sweep table
   rm -rf /tmp/packed /tmp/full  # a re-pack after R replaces the earlier export
   python3 - <<'PY'
 import glob, os, shutil
+from inforl_jax import checkpoint
 from inforl_jax.export import export_run
 for cfg in glob.glob("/tmp/runs/*/*/config.json"):
   src = os.path.dirname(cfg)
-  dst = src.replace("/tmp/runs", "/tmp/packed")
   try:
-    export_run(src, dst)
+    export_run(src, src.replace("/tmp/runs", "/tmp/packed"))
   except Exception as e:  # a point killed before its first checkpoint
     print("not exported:", src, type(e).__name__, e)
+    continue
+  step = checkpoint.latest_step(os.path.join(src, "checkpoints"))
+  full = src.replace("/tmp/runs", "/tmp/full/runs")
+  shutil.copytree(os.path.join(src, "checkpoints", str(step)), os.path.join(full, "checkpoints", str(step)))
+  for f in ("config.json", "metrics.jsonl", "run_info.json"):
+    if os.path.exists(os.path.join(src, f)):
+      shutil.copy2(os.path.join(src, f), full)
 for f in glob.glob("/tmp/runs/*/sweep.*"):
   for root in ("/tmp/packed", "/tmp/full/runs"):
     os.makedirs(os.path.dirname(f.replace("/tmp/runs", root)), exist_ok=True)
     shutil.copy2(f, f.replace("/tmp/runs", root))
-from inforl_jax import checkpoint
-for cfg in glob.glob("/tmp/runs/*/*/config.json"):
-  src = os.path.dirname(cfg)
-  step = checkpoint.latest_step(os.path.join(src, "checkpoints"))
-  if step is None:
-    continue
-  dst = src.replace("/tmp/runs", "/tmp/full/runs")
-  shutil.copytree(os.path.join(src, "checkpoints", str(step)), os.path.join(dst, "checkpoints", str(step)))
-  for f in ("config.json", "metrics.jsonl", "run_info.json"):
-    if os.path.exists(os.path.join(src, f)):
-      shutil.copy2(os.path.join(src, f), dst)
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
   tar czf "$OUT/full_runs.tar.gz" -C /tmp/full runs; ls -la "$OUT/full_runs.tar.gz"
