@@ -61,7 +61,7 @@ resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a wa
                # as one vmapped process like the sweep that began it, stopped by SIGTERM at the
                # limit with a checkpoint. (Session 10 resumed every point as its own process:
                # 9 processes at the 0.15 memory fraction ran out of GPU memory, and at 0.09 the
-               # humanoid points fell from 75k to 16-45k env steps/s each.)
+               # humanoid points fell from 49-53k to 16-45k env steps/s each.)
   # a fresh machine continues what an earlier call or session brought back (carry .gpu_in)
   if [ ! -d /tmp/runs ] && [ -f .gpu_in/full_runs.tar.gz ]; then
     tar xzf .gpu_in/full_runs.tar.gz -C /tmp && echo "unpacked .gpu_in/full_runs.tar.gz"
