@@ -46,6 +46,14 @@ class Config:
   when Q' is trained and when it scores the rollout. Codes whose (s, a) differ by much less than
   this look alike to Q', so only codes with clearly different behaviour earn the posterior
   reward. 0 is the paper's Q'(s, a)."""
+  posterior_obs_indices: tuple[int, ...] = ()
+  """Entries of the (normalized) observation that Q' sees; empty = all of them (the paper). Q'
+  restricted to, say, the torso velocity can tell codes apart only by where and how fast the
+  robot goes, not by details of its gait (DIAYN's x-y prior). The torso velocity's entries:
+  ant_direction 13 14 (x, y), walker2d_speed 8 (x), humanoid_speed 22 (x)."""
+  posterior_action: bool = True
+  """Whether Q' sees the action, as the paper's Q'(s, a) does; false = Q'(s) on the entries of
+  `posterior_obs_indices`."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -176,6 +184,10 @@ class Config:
     if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):
       raise ConfigError("posterior_input_noise must be a finite number >= 0 (0 = no noise), got "
                         f"{self.posterior_input_noise}")
+    if any(i < 0 for i in self.posterior_obs_indices) or (
+        len(set(self.posterior_obs_indices)) != len(self.posterior_obs_indices)):
+      raise ConfigError("posterior_obs_indices must be distinct observation entries >= 0, got "
+                        f"{list(self.posterior_obs_indices)}")
     if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
       raise ConfigError(f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}")
     for name in ("num_envs", "unroll_length", "batch_size", "num_minibatches",

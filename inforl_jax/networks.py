@@ -51,11 +51,20 @@ class Networks:
   obs_size: int
   code_size: int
   action_size: int
+  posterior_obs_indices: tuple[int, ...] = ()
+  """Observation entries Q' sees (empty = all)."""
+  posterior_action: bool = True
+  """Whether Q' sees the action."""
+
+  def _posterior_in(self, obs: jax.Array, action: jax.Array) -> jax.Array:
+    if self.posterior_obs_indices:
+      obs = obs[..., jnp.asarray(self.posterior_obs_indices)]
+    return jnp.concatenate([obs, action], -1) if self.posterior_action else obs
 
   def init(self, key: jax.Array) -> tuple[NetworkParams, dict]:
     key_pi, key_v, key_q = jax.random.split(key, 3)
     sc = jnp.zeros((1, self.obs_size + self.code_size))
-    sa = jnp.zeros((1, self.obs_size + self.action_size))
+    sa = self._posterior_in(jnp.zeros((1, self.obs_size)), jnp.zeros((1, self.action_size)))
     params = NetworkParams(policy=self.policy.init(key_pi, sc), value=self.value.init(key_v, sc))
     return params, self.posterior.init(key_q, sa)
 
@@ -70,18 +79,21 @@ class Networks:
     return self.value.apply(params.value, jnp.concatenate([obs, code_enc], -1))[..., 0]
 
   def posterior_fn(self, post_params: dict, obs: jax.Array, action: jax.Array) -> jax.Array:
-    """Q'(s, a) `[..., posterior_size]` (a prediction of c, or logits)."""
-    return self.posterior.apply(post_params, jnp.concatenate([obs, action], -1))
+    """Q'(s, a) `[..., posterior_size]` (a prediction of c, or logits), from the entries of
+    `obs` `[..., obs_size]` and `action` that it is configured to see."""
+    return self.posterior.apply(post_params, self._posterior_in(obs, action))
 
 
 def make_networks(obs_size: int, action_size: int, code_size: int, posterior_size: int,
                   policy_hidden=(256, 256), value_hidden=(256, 256),
-                  posterior_hidden=(256, 256), dtype: str = "float32") -> Networks:
+                  posterior_hidden=(256, 256), dtype: str = "float32",
+                  posterior_obs_indices=(), posterior_action: bool = True) -> Networks:
   return Networks(
       policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
       value=MLP(tuple(value_hidden), 1, dtype=dtype),
       posterior=MLP(tuple(posterior_hidden), posterior_size, dtype=dtype),
-      obs_size=obs_size, code_size=code_size, action_size=action_size)
+      obs_size=obs_size, code_size=code_size, action_size=action_size,
+      posterior_obs_indices=tuple(posterior_obs_indices), posterior_action=posterior_action)
 
 
 # --- tanh-squashed Gaussian ---------------------------------------------------------------

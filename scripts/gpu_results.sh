@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
 # Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE...
-# (C1 C2 C3 C4 U P R S E)
+# (C1 C2 C3 C4 B U P R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -118,9 +118,13 @@ case "$stage" in
     # trained, which lambda = 0 ignores. Noise 0.5 ordered the fan best, 1.0 was worse. The
     # walker's speed ratio shrank from 62M to 92M steps at lambda 20, and lambda 50 spread it
     # less: next, a larger entropy cost to keep the slow and fast gaits apart.)
-    for e in "ant_noise ant_direction 0 20 --posterior-input-noise 0.5" \
-             "walker walker2d_speed 0 20 --entropy-costs 0.001 0.01" \
-             "humanoid humanoid_speed 0 3 30"; do
+    # (session 11: Q' restricted to the torso velocity and without the action, DIAYN's x-y
+    # prior: with the whole (s, a), Q' read the code from gait details, so nothing widened the
+    # ant's fan or the walker's speed range; from the velocity alone the codes must differ in
+    # heading or speed. Each sweep keeps its lambda = 0 twin.)
+    for e in "ant_vel ant_direction 0 5 20 --posterior-obs-indices 13 14 --posterior-action false" \
+             "walker_vel walker2d_speed 0 5 20 --posterior-obs-indices 8 --posterior-action false" \
+             "humanoid_vel humanoid_speed 0 3 10 --posterior-obs-indices 22 --posterior-action false"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
@@ -147,6 +151,9 @@ case "$stage" in
     # (session 7, H200: raw 23 s and Brax 76 s of compiling plus ~40 s of timed epochs took the
     # 150 s given; the ours phases need about as long again)
     bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2 ${FETCH_ARGS:-}  # e.g. "--skip brax"
+    ;;
+  B)  # ant's four phases at 4096 envs alone (raw MJX, Brax PPO, ours lambda 0, ours InfoRL)
+    bench ${ANT_S:-200} --env ant_direction
     ;;
   C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
        # 4096 but not 16384), then ant's four phases at 4096 envs on this device

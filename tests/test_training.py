@@ -209,6 +209,34 @@ def test_negative_posterior_input_noise_is_rejected():
     toy_config(posterior_input_noise=-1.0).resolved()
 
 
+def test_posterior_sees_only_the_chosen_observation_entries():
+  """`posterior_obs_indices` + `posterior_action=False`: Q' is built for, and reads, only those
+  entries; the rest of the observation and the action cannot change its prediction."""
+  cfg = toy_config(posterior_obs_indices=(1,), posterior_action=False)
+  train = inforl_jax.make_train(cfg)
+  nets = train.learner.networks
+  _, post = nets.init(jax.random.PRNGKey(0))
+  assert (1, 32) in {x.shape for x in jax.tree.leaves(post)}  # the first layer reads 1 input
+  obs = jax.random.normal(jax.random.PRNGKey(1), (5, nets.obs_size))
+  act = jax.random.normal(jax.random.PRNGKey(2), (5, nets.action_size))
+  q = nets.posterior_fn(post, obs, act)
+  others = obs.at[:, 0].add(3.0)
+  assert np.array_equal(q, nets.posterior_fn(post, others, -act))
+  assert not np.allclose(q, nets.posterior_fn(post, obs.at[:, 1].add(3.0), act))
+  _, m = jax.jit(train)(jax.random.PRNGKey(0))
+  assert np.all(np.isfinite(jax.device_get(m["posterior_loss"])))
+
+
+@pytest.mark.parametrize("kw,msg", [
+    (dict(posterior_obs_indices=(0, 0)), "distinct"),
+    (dict(posterior_obs_indices=(-1,)), "distinct"),
+    (dict(posterior_obs_indices=(0, 99)), "outside toy_point's observation"),
+])
+def test_bad_posterior_obs_indices_are_rejected(kw, msg):
+  with pytest.raises(inforl_jax.ConfigError, match=msg):
+    inforl_jax.make_train(toy_config(**kw))
+
+
 def test_speed_options_train_the_same_run():
   """`minibatch_unroll` changes only how XLA lays out the minibatch loop (bit-identical here);
   `flat_optimizer` runs the same Adam on raveled parameters (equal up to float sums), so both
