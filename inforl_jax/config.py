@@ -38,6 +38,11 @@ class Config:
   """Code dimension d (continuous) or categories K (categorical); 0 = the env's default."""
   posterior_weight: float = 1.0
   """lambda: weight of the posterior reward in `r_env + lambda * r_post`; 0 gives plain PPO."""
+  center_posterior_reward: bool = False
+  """Continuous codes: r_post = d/12 - ||Q'(s,a) - c||^2 instead of -||Q'(s,a) - c||^2, so that a
+  posterior no better than guessing the prior mean scores 0, as the categorical reward does at
+  chance. Uncentered, r_post < 0 on average, and where lambda * d/12 outweighs the env's reward
+  per step, ending an episode early pays. Categorical codes: no effect."""
   posterior_logprob_min: float = -10.0
   """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
   confident wrong posterior cannot produce unbounded negative rewards."""

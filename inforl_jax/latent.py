@@ -22,6 +22,8 @@ class LatentPrior:
   dim: int
   logprob_min: float = -10.0
   """Categorical: lower clip of log Q'(c | s, a) in the reward (see Config)."""
+  centered: bool = False
+  """Continuous: add dim/12 to the reward, so that predicting the prior mean scores 0."""
 
   @property
   def size(self) -> int:
@@ -58,12 +60,13 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean). Categorical: log Q'(c|s,a) + log K, i.e. the variational
+    always predicts the prior mean), plus dim/12 when `centered`. Categorical: log Q'(c|s,a) + log K, i.e. the variational
     mutual-information term with the code entropy added, so a uniform (chance) posterior gives 0,
     a perfect one log K, and a confident wrong one at least `logprob_min + log K`.
     """
     if self.kind == "continuous":
-      return -jnp.sum(jnp.square(out - code), axis=-1)
+      r = -jnp.sum(jnp.square(out - code), axis=-1)
+      return r + self.dim / 12.0 if self.centered else r
     logp = jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
     return jnp.maximum(logp, self.logprob_min) + math.log(self.dim)
 
@@ -84,7 +87,8 @@ class LatentPrior:
     return jax.nn.one_hot(jnp.arange(n) % self.dim, self.dim)
 
 
-def make_prior(kind: str, dim: int, logprob_min: float = -10.0) -> LatentPrior:
+def make_prior(kind: str, dim: int, logprob_min: float = -10.0,
+               centered: bool = False) -> LatentPrior:
   if kind not in ("continuous", "categorical"):
     raise ValueError(f"unknown latent type {kind!r}; use continuous or categorical")
-  return LatentPrior(kind, dim, logprob_min)
+  return LatentPrior(kind, dim, logprob_min, centered)

@@ -28,7 +28,8 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   `config.num_devices` devices (`data_parallel=False`: none, e.g. to evaluate or load)."""
   config = config.resolved()
   env = envs_mjx.make(config.env)
-  prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min)
+  prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min,
+                     config.center_posterior_reward)
   tenv = TrainingEnv(env, prior, config.episode_length, full_restart=config.full_restart)
   outside = [i for i in config.posterior_obs_indices if i >= tenv.obs_size]
   if outside:

@@ -121,10 +121,13 @@ case "$stage" in
     # (session 11: Q' restricted to the torso velocity and without the action, DIAYN's x-y
     # prior: with the whole (s, a), Q' read the code from gait details, so nothing widened the
     # ant's fan or the walker's speed range; from the velocity alone the codes must differ in
-    # heading or speed. Each sweep keeps its lambda = 0 twin.)
-    for e in "ant_vel ant_direction 0 5 20 --posterior-obs-indices 13 14 --posterior-action false" \
-             "walker_vel walker2d_speed 0 5 20 --posterior-obs-indices 8 --posterior-action false" \
-             "humanoid_vel humanoid_speed 0 3 10 --posterior-obs-indices 22 --posterior-action false"; do
+    # heading or speed. Centered r_post: uncentered, such a Q' stays at chance for a while and
+    # its reward of -lambda/12 per step taught a CPU ant to fall at once. Each sweep keeps its
+    # lambda = 0 twin.)
+    VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
+    for e in "ant_vel ant_direction 0 5 20 $VEL 13 14" \
+             "walker_vel walker2d_speed 0 5 20 $VEL 8" \
+             "humanoid_vel humanoid_speed 0 3 10 $VEL 22"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &

@@ -38,6 +38,23 @@ def test_continuous_posterior_reward_sign_and_scale():
   np.testing.assert_allclose(p.posterior_loss(mean_guess, c), -r, rtol=1e-6)
 
 
+def test_centered_continuous_posterior_reward_is_zero_at_chance():
+  p = make_prior("continuous", 2, centered=True)
+  c = p.sample(jax.random.PRNGKey(3), (40000,))
+  r = p.posterior_reward(jnp.full_like(c, 0.5), c)
+  assert abs(float(r.mean())) < 0.003  # dim/12 - E||0.5 - c||^2 = 0
+  np.testing.assert_allclose(p.posterior_reward(c, c), 2 / 12, rtol=1e-6)  # exact: +dim/12
+  plain = make_prior("continuous", 2)
+  np.testing.assert_allclose(p.posterior_reward(c + 0.2, c) - plain.posterior_reward(c + 0.2, c),
+                             2 / 12, rtol=1e-5)
+  k = make_prior("categorical", 3)  # categorical rewards are already 0 at chance: unchanged
+  logits = jax.random.normal(jax.random.PRNGKey(4), (8, 3))
+  code = k.sample(jax.random.PRNGKey(5), (8,))
+  np.testing.assert_array_equal(
+      make_prior("categorical", 3, centered=True).posterior_reward(logits, code),
+      k.posterior_reward(logits, code))
+
+
 @pytest.mark.parametrize("k", [2, 3, 4])
 def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
   p = make_prior("categorical", k, logprob_min=-10.0)
