@@ -155,8 +155,9 @@ case "$stage" in
     # 150 s given; the ours phases need about as long again)
     bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2 ${FETCH_ARGS:-}  # e.g. "--skip brax"
     ;;
-  B)  # ant's four phases at 4096 envs alone (raw MJX, Brax PPO, ours lambda 0, ours InfoRL)
-    bench ${ANT_S:-200} --env ant_direction
+  B)  # ant's four phases at 4096 envs alone (raw MJX, Brax PPO, ours lambda 0, ours InfoRL);
+     # session 11 (H200): raw, Brax and ours lambda 0 done at 141 s, InfoRL cut off at 210 s
+    bench ${ANT_S:-280} --env ant_direction
     ;;
   C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
        # 4096 but not 16384), then ant's four phases at 4096 envs on this device
@@ -165,8 +166,9 @@ case "$stage" in
     skipped ant_full || bench ${ANT_S:-200} --env ant_direction
     ;;
   U)  # the update path's speed options on ant (~55 s a variant: 20 s start, 28 s compile;
-       # session 7 measured unroll8_flat and command buffers: no gain)
-    update_path ${UPDATE_S:-130} --env ant_direction --variant-timeout 80 \
+       # session 7 measured unroll8_flat and command buffers: no gain; session 11's baseline
+       # did not finish in 80 s)
+    update_path ${UPDATE_S:-250} --env ant_direction --variant-timeout 120 \
       --variants ${VARIANTS:-baseline full_restart bf16}
     ;;
   P)  # a profile of ant's iteration stages next to the bare physics (--raw), and of the rollout
