@@ -60,9 +60,12 @@ def score(ev: dict, config: dict) -> dict:
 
 
 def _primary(sc: dict) -> float:
+  """Tie-break between points meeting as many targets: how strongly the code orders the
+  outcome, either way round (a speed that falls with the code is as controlled as one that
+  rises), or the Fetch diagonal."""
   for k in ("abs_spearman", "spearman", "assignment_accuracy"):
     if k in sc and sc[k] is not None:
-      return float(sc[k])
+      return abs(float(sc[k]))
   return 0.0
 
 
