@@ -60,9 +60,10 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered`. Categorical: log Q'(c|s,a) + log K, i.e. the variational
-    mutual-information term with the code entropy added, so a uniform (chance) posterior gives 0,
-    a perfect one log K, and a confident wrong one at least `logprob_min + log K`.
+    always predicts the prior mean), plus dim/12 when `centered`. Categorical: log Q'(c|s,a) +
+    log K, i.e. the variational mutual-information term with the code entropy added, so a
+    uniform (chance) posterior gives 0, a perfect one log K, and a confident wrong one at least
+    `logprob_min + log K`.
     """
     if self.kind == "continuous":
       r = -jnp.sum(jnp.square(out - code), axis=-1)
