@@ -95,6 +95,10 @@ class AntDirection(ShapeObservationSize, ant.Ant):
   m/s).
   """
 
+  velocity_obs_indices = (13, 14)
+  """Observation entries holding the torso's (x, y) velocity (`qvel[:2]`): what
+  `Config.posterior_obs_indices` gives Q' for a posterior on where the ant goes."""
+
   def __init__(self, backend: str = "mjx", **kwargs: Any):
     """`kwargs` go to `brax.envs.ant.Ant` (ctrl_cost_weight=0.5, healthy_reward=1.0,
     terminate_when_unhealthy=True, healthy_z_range=(0.2, 1.0), reset_noise_scale=0.1,
@@ -174,6 +178,9 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   `reward_ctrl`, `reward_healthy`, `x_position` (torso), `x_velocity` (torso, m/s), plus
   `forward_reward` (= `reward_forward`) and `y_position` (0).
   """
+
+  velocity_obs_indices = (8,)
+  """Observation entry holding the torso's x velocity (`qvel[0]`)."""
 
   def __init__(self, d_threshold: float = 0.005, backend: str = "mjx", fast_solver: bool = True,
                **kwargs: Any):
@@ -264,6 +271,9 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
   forward reward, weighted), `reward_quadctrl`, `reward_alive`, `x_position`, `y_position`,
   `distance_from_origin` (3-D), `x_velocity`, `y_velocity` — all of the center of mass, as in Brax.
   """
+
+  velocity_obs_indices = (22,)
+  """Observation entry holding the torso's x velocity (`qvel[0]`, the free joint's)."""
 
   def __init__(
       self,

@@ -54,8 +54,9 @@ class Config:
   posterior_obs_indices: tuple[int, ...] = ()
   """Entries of the (normalized) observation that Q' sees; empty = all of them (the paper). Q'
   restricted to, say, the torso velocity can tell codes apart only by where and how fast the
-  robot goes, not by details of its gait (DIAYN's x-y prior). The torso velocity's entries:
-  ant_direction 13 14 (x, y), walker2d_speed 8 (x), humanoid_speed 22 (x)."""
+  robot goes, not by details of its gait (DIAYN's x-y prior). The torso velocity's entries are
+  each locomotion env's `velocity_obs_indices`: ant_direction 13 14 (x, y), walker2d_speed 8
+  (x), humanoid_speed 22 (x)."""
   posterior_action: bool = True
   """Whether Q' sees the action, as the paper's Q'(s, a) does; false = Q'(s) on the entries of
   `posterior_obs_indices`."""
