@@ -123,11 +123,15 @@ case "$stage" in
     # ant's fan or the walker's speed range; from the velocity alone the codes must differ in
     # heading or speed. Centered r_post: uncentered, such a Q' stays at chance for a while and
     # its reward of -lambda/12 per step taught a CPU ant to fall at once. Each sweep keeps its
-    # lambda = 0 twin.)
+    # lambda = 0 twin. Session 11 ran ant_vel and walker_vel (lambda 0 5 20; shipped: ant fan
+    # 128 deg, walker ratio 5.6). Next: the humanoid, untrained with this Q', whose env reward
+    # (~6 per step) is 3x the walker's, hence larger lambda; and the ant with noise on the
+    # velocity Q' sees, which only a wider fan can beat (CPU, 8M steps: lambda 50 was no wider
+    # than 20 and less ordered).)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
-    for e in "ant_vel ant_direction 0 5 20 $VEL 13 14" \
-             "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "humanoid_vel humanoid_speed 0 3 10 $VEL 22"; do
+    for e in "humanoid_vel humanoid_speed 0 10 30 $VEL 22" \
+             "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
+             "walker_vel walker2d_speed 0 5 20 $VEL 8"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
