@@ -44,6 +44,11 @@ svs() {  # timeout (benchmarks/sweep_vs_separate.py, 8 seeds x 512 envs)
    timeout "$1" python3 benchmarks/sweep_vs_separate.py --out "$OUT" > "$LOGS/svs.log" 2>&1)
   echo "== svs rc=$?"; tail -4 "$LOGS/svs.log"
 }
+ant_phases() {  # ant's four phases at 4096 envs (raw MJX, Brax PPO, ours lambda 0, ours InfoRL)
+               # in one process; session 11 (H200): the first three done at 141 s, InfoRL cut
+               # off at 210 s
+  bench ${ANT_S:-280} --env ant_direction
+}
 evalall() {  # timeout: evaluate every packed point, one process per sweep in parallel; the points
              # come from this machine's last pack (a warm machine) or a previous call's tarball
              # (.gpu_in/runs.tar.gz); the evaluated points come back as one tarball
@@ -159,15 +164,12 @@ case "$stage" in
     # 150 s given; the ours phases need about as long again)
     bench ${FETCH_S:-330} --env fetch_reach_2goal --iterations 2 ${FETCH_ARGS:-}  # e.g. "--skip brax"
     ;;
-  B)  # ant's four phases at 4096 envs alone (raw MJX, Brax PPO, ours lambda 0, ours InfoRL);
-     # session 11 (H200): raw, Brax and ours lambda 0 done at 141 s, InfoRL cut off at 210 s
-    bench ${ANT_S:-280} --env ant_direction
-    ;;
+  B) ant_phases ;;
   C4)  # the num_envs scaling of raw MJX against ours on ant (session 7: 200 s reached 512 and
        # 4096 but not 16384), then ant's four phases at 4096 envs on this device
     bench ${SCALING_S:-300} --env ant_direction --tag scaling${SCALING_TAG:-} --skip brax ours0 \
       --scaling ${SCALING:-512 4096 16384}
-    skipped ant_full || bench ${ANT_S:-200} --env ant_direction
+    skipped ant_full || ant_phases
     ;;
   U)  # the update path's speed options on ant (~55 s a variant: 20 s start, 28 s compile;
        # session 7 measured unroll8_flat and command buffers: no gain; session 11's baseline

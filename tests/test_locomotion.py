@@ -227,12 +227,13 @@ def test_speed_reward_in_env(compiled_env, name):
 def test_velocity_obs_indices_hold_the_torso_velocity(compiled_env, name):
   """The entries `--posterior-obs-indices` is documented to take for a velocity posterior."""
   env, jit_reset, jit_step = compiled_env(name)
+  idx = list(env.velocity_obs_indices)
   s = jit_reset(jax.random.PRNGKey(5))
   for i in range(3):
     s = jit_step(s, jax.random.uniform(jax.random.PRNGKey(i), (env.action_size,), minval=-1, maxval=1))
-    idx = list(env.velocity_obs_indices)
-    np.testing.assert_array_equal(np.asarray(s.obs)[idx], np.asarray(s.pipeline_state.qvel)[:len(idx)])
-  assert float(np.abs(np.asarray(s.pipeline_state.qvel)[:len(idx)]).max()) > 0  # it moves
+    velocity = np.asarray(s.pipeline_state.qvel)[:len(idx)]
+    np.testing.assert_array_equal(np.asarray(s.obs)[idx], velocity)
+  assert float(np.abs(velocity).max()) > 0  # it moves
 
 
 def _set(a, i, v):
