@@ -139,8 +139,18 @@ class Learner:
     if sigma == 0:
       return obs_n, action
     key_obs, key_act = jax.random.split(key)
-    return (obs_n + sigma * jax.random.normal(key_obs, obs_n.shape, obs_n.dtype),
-            action + sigma * jax.random.normal(key_act, action.shape, action.dtype))
+    # noise only where Q' looks: with `posterior_obs_indices` the other entries are dropped by
+    # `posterior_fn`, and drawing normals for them (244 of humanoid's 245) would be waste
+    idx = self.networks.posterior_obs_indices
+    if idx:
+      cols = jnp.asarray(idx)
+      draw = jax.random.normal(key_obs, obs_n.shape[:-1] + (len(idx),), obs_n.dtype)
+      obs_n = obs_n.at[..., cols].add(sigma * draw)
+    else:
+      obs_n = obs_n + sigma * jax.random.normal(key_obs, obs_n.shape, obs_n.dtype)
+    if self.networks.posterior_action:
+      action = action + sigma * jax.random.normal(key_act, action.shape, action.dtype)
+    return obs_n, action
 
   def posterior_reward(self, post_params, obs_n: jax.Array, data: Transition,
                        key: jax.Array | None = None):

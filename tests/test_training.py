@@ -227,6 +227,23 @@ def test_posterior_sees_only_the_chosen_observation_entries():
   assert np.all(np.isfinite(jax.device_get(m["posterior_loss"])))
 
 
+def test_posterior_input_noise_lands_only_on_the_entries_q_sees():
+  """With `posterior_obs_indices` and no action, noise is drawn for those entries alone: the
+  rest of the observation and the action pass through untouched."""
+  learner = inforl_jax.make_train(toy_config(posterior_obs_indices=(1,), posterior_action=False,
+                                             posterior_input_noise=0.5)).learner
+  obs = jnp.zeros((7, learner.networks.obs_size))
+  act = jnp.ones((7, learner.networks.action_size))
+  obs_q, act_q = learner.posterior_inputs(jax.random.PRNGKey(3), obs, act)
+  moved = np.asarray(obs_q != obs)
+  assert moved[:, 1].all() and not np.delete(moved, 1, axis=1).any()
+  assert np.array_equal(act_q, act)
+  # and with the whole (s, a), both get noise everywhere
+  full = inforl_jax.make_train(toy_config(posterior_input_noise=0.5)).learner
+  obs_q, act_q = full.posterior_inputs(jax.random.PRNGKey(3), obs, act)
+  assert np.all(obs_q != obs) and np.all(act_q != act)
+
+
 @pytest.mark.parametrize("kw,msg", [
     (dict(posterior_obs_indices=(0, 0)), "distinct"),
     (dict(posterior_obs_indices=(-1,)), "distinct"),
