@@ -134,7 +134,8 @@ case "$stage" in
     # velocity Q' sees, which only a wider fan can beat (CPU, 8M steps: lambda 50 was no wider
     # than 20 and less ordered).)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
-    for e in "humanoid_vel humanoid_speed 0 10 30 $VEL 22" \
+    # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
+    for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8"; do
       read -r name env weights <<< "$e"
