@@ -140,7 +140,7 @@ class Learner:
       return obs_n, action
     key_obs, key_act = jax.random.split(key)
     # noise only where Q' looks: with `posterior_obs_indices` the other entries are dropped by
-    # `posterior_fn`, and drawing normals for them (244 of humanoid's 245) would be waste
+    # `posterior_fn`, and drawing normals for them (243 of humanoid's 244) would be waste
     idx = self.networks.posterior_obs_indices
     if idx:
       cols = jnp.asarray(idx)
