@@ -132,7 +132,9 @@ case "$stage" in
     # 128 deg, walker ratio 5.6). Next: the humanoid, untrained with this Q', whose env reward
     # (~6 per step) is 3x the walker's, hence larger lambda; and the ant with noise on the
     # velocity Q' sees, which only a wider fan can beat (CPU, 8M steps: lambda 50 was no wider
-    # than 20 and less ordered).)
+    # than 20 and less ordered). Session 12, CPU: noise 1.0 on (vx, vy) gave no wider a fan
+    # (146 deg against 204 deg without), and the fan narrows as training goes on, so
+    # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
