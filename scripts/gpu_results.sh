@@ -136,10 +136,15 @@ case "$stage" in
     # (146 deg against 204 deg without), and the fan narrows as training goes on, so
     # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
+    # (session 13: ant_seeds asks whether the GPU ant's fan, too, is wider early (CPU, session 12:
+    # 204 deg at 8M steps, 163 deg at 16M) and how much it varies over seeds: three seeds of
+    # the shipped config stopped at ANT_SEEDS_STEPS, a short budget; the last is a later
+    # total_steps, so it wins over the sweep's 200M)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
-             "walker_vel walker2d_speed 0 5 20 $VEL 8"; do
+             "walker_vel walker2d_speed 0 5 20 $VEL 8" \
+             "ant_seeds ant_direction 20 --seeds 1 2 3 --total-steps ${ANT_SEEDS_STEPS:-30000000} $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
