@@ -49,7 +49,8 @@ def save_params_only(ckpt_dir: str, ts: TrainState) -> int:
   return step
 
 
-def manager(ckpt_dir: str, max_to_keep: int = 3) -> ocp.CheckpointManager:
+def manager(ckpt_dir: str, max_to_keep: int | None = 3) -> ocp.CheckpointManager:
+  """(`max_to_keep` None: keep every step.)"""
   return ocp.CheckpointManager(
       os.path.abspath(ckpt_dir),
       options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True,
@@ -69,6 +70,13 @@ def latest_step(ckpt_dir: str) -> int | None:
   return manager(ckpt_dir).latest_step()
 
 
+def all_steps(ckpt_dir: str) -> list[int]:
+  """The iterations checkpointed in `ckpt_dir`, oldest first ([] if none)."""
+  if not os.path.isdir(ckpt_dir):
+    return []
+  return sorted(manager(ckpt_dir).all_steps())
+
+
 def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
             sharding: jax.sharding.Sharding | None = None) -> TrainState:
   """Fills `template` (a state of the same config, concrete or `jax.eval_shape`) from the
@@ -79,6 +87,9 @@ def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
   if step is None:
     raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "
                           "(start a new run without --resume)")
+  if step not in all_steps(ckpt_dir):
+    raise CheckpointError(f"no checkpoint of iteration {step} in {ckpt_dir}: it holds "
+                          f"{all_steps(ckpt_dir) or 'none'}")
   sharding = sharding or jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
   part = _policy_part if is_params_only(ckpt_dir) else _learner_part
   abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=sharding),

@@ -135,6 +135,9 @@ class Config:
   """Iterations per jitted chunk; one log line (and metrics.jsonl row) per chunk."""
   checkpoint_every: int = 50
   """Iterations between checkpoints (a final one is always written)."""
+  keep_checkpoints: int = 3
+  """How many of the latest checkpoints stay on disk; 0 = all of them (to evaluate a run at
+  several points of its training: `python -m inforl_jax.export --step`)."""
   eval_episodes: int = 0
   """Episodes per code in the evaluation that ends training (`inforl_jax.evaluate`): 0 = its
   default (10 per swept code, 100 per category), -1 = no evaluation."""
@@ -203,6 +206,8 @@ class Config:
         raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
     if self.total_steps < 1:
       raise ConfigError(f"total_steps must be >= 1, got {self.total_steps}")
+    if self.keep_checkpoints < 0:
+      raise ConfigError(f"keep_checkpoints must be >= 0 (0 = keep all), got {self.keep_checkpoints}")
     segments = self.batch_size * self.num_minibatches
     if segments % self.num_envs:
       fit = max(d for d in range(1, min(self.num_envs, segments) + 1) if segments % d == 0)

@@ -17,20 +17,22 @@ from inforl_jax.config import ConfigError
 COPIED = ("config.json", "metrics.jsonl", "run_info.json")
 
 
-def export_run(src: str, dst: str, *, with_eval: bool = True) -> str:
-  """Writes `dst` (which must not hold a run yet) from run directory `src`; returns `dst`."""
+def export_run(src: str, dst: str, *, with_eval: bool = True, step: int | None = None) -> str:
+  """Writes `dst` (which must not hold a run yet) from run directory `src`'s last checkpoint
+  (or that of iteration `step`, whose networks then differ from `src/eval`'s: not copied);
+  returns `dst`."""
   from inforl_jax.training import load
   if not os.path.isfile(os.path.join(src, "config.json")):
     raise ConfigError(f"{src} is not a run directory (no config.json)")
   if os.path.exists(os.path.join(dst, "config.json")):
     raise ConfigError(f"{dst} already holds a run: remove it first")
-  _, ts = load(src)  # fails with CheckpointError before anything is written
+  _, ts = load(src, step)  # fails with CheckpointError before anything is written
   os.makedirs(dst, exist_ok=True)
   for name in COPIED:
     if os.path.exists(os.path.join(src, name)):
       shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
   checkpoint.save_params_only(os.path.join(dst, "checkpoints"), ts)
-  if with_eval and os.path.isdir(os.path.join(src, "eval")):
+  if with_eval and step is None and os.path.isdir(os.path.join(src, "eval")):
     shutil.copytree(os.path.join(src, "eval"), os.path.join(dst, "eval"), dirs_exist_ok=True)
   return dst
 
@@ -44,9 +46,12 @@ def main(argv=None) -> int:
   p.add_argument("src")
   p.add_argument("dst")
   p.add_argument("--no-eval", action="store_true", help="don't copy src/eval")
+  p.add_argument("--step", type=int, default=None,
+                 help="export the checkpoint of this iteration, not the last (a run trained "
+                      "with --keep-checkpoints 0 keeps them all)")
   args = p.parse_args(argv)
   try:
-    export_run(args.src, args.dst, with_eval=not args.no_eval)
+    export_run(args.src, args.dst, with_eval=not args.no_eval, step=args.step)
   except (ConfigError, checkpoint.CheckpointError) as e:
     err(str(e))
     return 2

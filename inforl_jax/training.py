@@ -232,7 +232,8 @@ def host_loop(config: Config, step, ts: TrainState, run_dirs: list[str], *, batc
   total_steps = total_iters * config.steps_per_iteration
   main = parallel.is_main_process()
   logs = [RunLogger(d, quiet=quiet or batched) if main else None for d in run_dirs]
-  mngrs = [checkpoint.manager(os.path.join(d, "checkpoints")) for d in run_dirs]
+  mngrs = [checkpoint.manager(os.path.join(d, "checkpoints"),
+                              max_to_keep=config.keep_checkpoints or None) for d in run_dirs]
   last = [{} for _ in run_dirs]
   t_start = time.time()
   iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731
@@ -326,8 +327,9 @@ def write_run_info(run_dir: str, info: dict) -> None:
     json.dump({"sessions": history}, f, indent=1)
 
 
-def load(run_dir: str) -> tuple[Learner, TrainState]:
-  """The learner and the last checkpointed state of a run directory.
+def load(run_dir: str, step: int | None = None) -> tuple[Learner, TrainState]:
+  """The learner and the last checkpointed state of a run directory (or that of iteration
+  `step`, one of `checkpoint.all_steps`).
 
   The restore template is abstract (`jax.eval_shape`), so nothing is compiled and no env batch
   is reset (a 4096-env GPU run would otherwise reset 4096 MJX envs): `ts.env_state` is left as
@@ -336,4 +338,4 @@ def load(run_dir: str) -> tuple[Learner, TrainState]:
     config = config_from_json(json.load(f))
   learner = make_learner(config, data_parallel=False)
   template = jax.eval_shape(learner.init, jax.random.PRNGKey(config.seed))
-  return learner, checkpoint.restore(os.path.join(run_dir, "checkpoints"), template)
+  return learner, checkpoint.restore(os.path.join(run_dir, "checkpoints"), template, step=step)

@@ -82,9 +82,9 @@ resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a wa
 pack() {  # every point exported params-only (1/3 the size) plus the sweep tables, one tarball;
           # and every point resumable (its last checkpoint with optimizer state, config, metrics)
           # as full_runs.tar.gz: put it in .gpu_in/ and carry that for R on a fresh machine
-  rm -rf /tmp/packed /tmp/full  # a re-pack after R replaces the earlier export
+  rm -rf /tmp/packed /tmp/full /tmp/history  # a re-pack after R replaces the earlier export
   python3 - <<'PY'
-import glob, os, shutil
+import glob, json, os, shutil
 from inforl_jax import checkpoint
 from inforl_jax.export import export_run
 for cfg in glob.glob("/tmp/runs/*/*/config.json"):
@@ -100,6 +100,11 @@ for cfg in glob.glob("/tmp/runs/*/*/config.json"):
   for f in ("config.json", "metrics.jsonl", "run_info.json"):
     if os.path.exists(os.path.join(src, f)):
       shutil.copy2(os.path.join(src, f), full)
+  # a point that kept every checkpoint (--keep-checkpoints 0): the earlier ones too, each as its
+  # own params-only point, for evaluating the run along its training
+  for it in checkpoint.all_steps(os.path.join(src, "checkpoints"))[:-1]:
+    if json.load(open(cfg)).get("keep_checkpoints") == 0:
+      export_run(src, src.replace("/tmp/runs", "/tmp/history/runs") + f"-it{it}", step=it)
 for f in glob.glob("/tmp/runs/*/sweep.*"):
   for root in ("/tmp/packed", "/tmp/full/runs"):
     os.makedirs(os.path.dirname(f.replace("/tmp/runs", root)), exist_ok=True)
@@ -107,6 +112,7 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
   tar czf "$OUT/full_runs.tar.gz" -C /tmp/full runs; ls -la "$OUT/full_runs.tar.gz"
+  if [ -d /tmp/history ]; then tar czf "$OUT/history.tar.gz" -C /tmp/history runs; ls -la "$OUT/history.tar.gz"; fi
 }
 for stage in "$@"; do
 case "$stage" in
@@ -136,15 +142,16 @@ case "$stage" in
     # (146 deg against 204 deg without), and the fan narrows as training goes on, so
     # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
-    # (session 13: ant_seeds asks whether the GPU ant's fan, too, is wider early (CPU, session 12:
-    # 204 deg at 8M steps, 163 deg at 16M) and how much it varies over seeds: three seeds of
-    # the shipped config stopped at ANT_SEEDS_STEPS, a short budget; the last is a later
-    # total_steps, so it wins over the sweep's 200M)
+    # (session 13: ant_seeds asks whether the GPU ant's fan, too, is widest early (CPU, session
+    # 12: 204 deg at 8M steps, 163 deg at 16M) and how much it varies over seeds: two more seeds
+    # of the shipped config to 200 iterations (65.5M steps; the shipped run's return was 2,100
+    # there), every 40th iteration kept and packed into history.tar.gz for the CPU to evaluate;
+    # the later --total-steps and --checkpoint-every win over sweep's)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "ant_seeds ant_direction 20 --seeds 1 2 3 --total-steps ${ANT_SEEDS_STEPS:-30000000} $VEL 13 14"; do
+             "ant_seeds ant_direction 20 --seeds 1 2 --total-steps ${ANT_SEEDS_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &

@@ -31,3 +31,24 @@ def test_export_keeps_the_networks_and_refuses_resume(tmp_path):
     export_run(src, dst)
   with pytest.raises(ConfigError, match="not a run directory"):
     export_run(str(tmp_path / "nothing"), str(tmp_path / "x"))
+
+
+def test_keep_checkpoints_zero_keeps_every_step_and_export_picks_one(tmp_path):
+  five = 16 * 2 * 4 * 5  # toy_config's steps per iteration, five iterations
+  some = inforl_jax.train(toy_config(out=str(tmp_path), run_name="some", total_steps=five),
+                          quiet=True, evaluate=False)["run_dir"]
+  assert checkpoint.all_steps(f"{some}/checkpoints") == [3, 4, 5]  # the default keeps 3
+  every = inforl_jax.train(toy_config(out=str(tmp_path), run_name="all", total_steps=five,
+                                      keep_checkpoints=0), quiet=True, evaluate=False)["run_dir"]
+  assert checkpoint.all_steps(f"{every}/checkpoints") == [1, 2, 3, 4, 5]
+  early = export_run(every, str(tmp_path / "at2"), step=2)
+  _, at2 = inforl_jax.load(early)
+  _, last = inforl_jax.load(every)
+  assert int(at2.iteration) == 2 and int(last.iteration) == 5
+  assert not all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(at2.params),
+                                                      jax.tree.leaves(last.params), strict=True))
+  with pytest.raises(checkpoint.CheckpointError, match=r"iteration 7 .* holds \[1, 2, 3, 4, 5\]"):
+    export_run(every, str(tmp_path / "at7"), step=7)
+  assert not (tmp_path / "at7").exists()  # nothing written for a step that is not there
+  with pytest.raises(inforl_jax.ConfigError, match="keep_checkpoints"):
+    toy_config(keep_checkpoints=-1).resolved()
