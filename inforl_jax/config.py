@@ -60,6 +60,12 @@ class Config:
   posterior_action: bool = True
   """Whether Q' sees the action, as the paper's Q'(s, a) does; false = Q'(s) on the entries of
   `posterior_obs_indices`."""
+  posterior_raw_obs: bool = False
+  """Q' reads the raw observation entries instead of the normalized ones, so that
+  `posterior_input_noise` is in the entries' own units (m/s for a velocity). Normalized noise
+  scales with the spread of the behaviour: codes that spread further apart (a wider fan of
+  directions) widen the normalizer by as much, so they stand out no more from the noise. Raw
+  noise has a fixed size, against which a wider spread does pay."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000

@@ -247,7 +247,8 @@ def rollout(learner: Learner, ts: TrainState, codes: jax.Array, key: jax.Array,
     code, key_t = xs
     _, action, _ = act(key_t, state.obs, code)
     obs_n = normalize(ts.obs_stats, state.obs, norm)
-    post = learner.networks.posterior_fn(ts.posterior_params, obs_n, action)
+    post = learner.networks.posterior_fn(ts.posterior_params,
+                                         learner.posterior_obs(state.obs, obs_n), action)
     nxt = jax.vmap(env.step)(state, action)
     finite = physics_finite(nxt)
     q = getattr(nxt.pipeline_state, "q", None)

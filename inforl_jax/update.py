@@ -132,9 +132,13 @@ class Learner:
       return keys[:n], keys[n]
     return jax.random.split(key, n), None
 
+  def posterior_obs(self, obs: jax.Array, obs_n: jax.Array) -> jax.Array:
+    """The observation Q' reads: the normalized one, or the raw one (`posterior_raw_obs`)."""
+    return obs if self.config.posterior_raw_obs else obs_n
+
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):
-    """Q'(s, a)'s inputs, with `posterior_input_noise` added when it is > 0 (`key` unused, and
-    may be None, when it is 0)."""
+    """Q'(s, a)'s inputs (`obs_n`: from `posterior_obs`), with `posterior_input_noise` added
+    when it is > 0 (`key` unused, and may be None, when it is 0)."""
     sigma = self.config.posterior_input_noise
     if sigma == 0:
       return obs_n, action
@@ -172,7 +176,7 @@ class Learner:
     updates, opt_state = self.optimizer.update(grads, opt_state)
     params = _apply(params, updates, hyper.learning_rate)
 
-    obs_q, act_q = self.posterior_inputs(key_noise, mb["obs_n"], mb["data"].action)
+    obs_q, act_q = self.posterior_inputs(key_noise, mb.get("obs_q", mb["obs_n"]), mb["data"].action)
     (_, pm), pgrads = jax.value_and_grad(losses.posterior_loss, has_aux=True)(
         post_params, self.networks, self.prior, obs_q, act_q, mb["data"].code)
     pupdates, post_opt_state = self.optimizer.update(pgrads, post_opt_state)
@@ -213,7 +217,8 @@ class Learner:
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
-    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_n, data, key_noise)
+    r_post, post_acc = self.posterior_reward(ts.posterior_params,
+                                             self.posterior_obs(data.obs, obs_n), data, key_noise)
     rewards = (data.reward + hyper.posterior_weight * r_post) * c.reward_scaling
 
     def segments(x):  # [U, T, B, ...] -> [B * U, T, ...]
@@ -224,8 +229,10 @@ class Learner:
     # Only what the losses read is shuffled each epoch (gathers cost memory bandwidth).
     lean = data.replace(obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(),
                         nan=(), metrics={})
+    # (Q' on raw entries: shuffled with the rest, by the same permutation)
+    raw = {"obs_q": data.obs} if c.posterior_raw_obs else {}
     batch = self._split(jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n,
-                                                "data": lean, "rewards": rewards}))
+                                                "data": lean, "rewards": rewards, **raw}))
     carry = (ts.params, ts.opt_state, ts.posterior_params, ts.posterior_opt_state, key_sgd)
     carry, sgd_metrics = jax.lax.scan(
         lambda cr, k: self.epoch(cr, k, batch, hyper), carry,

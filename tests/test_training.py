@@ -297,3 +297,24 @@ def test_bfloat16_networks_train_with_float32_parameters():
 def test_unknown_network_dtype_is_rejected():
   with pytest.raises(inforl_jax.ConfigError, match="network_dtype"):
     toy_config(network_dtype="float16").resolved()
+
+
+def test_posterior_raw_obs_trains_q_on_the_raw_observation():
+  """With `posterior_raw_obs`, Q' and its reward never see the observation statistics: other
+  statistics leave Q''s update unchanged, while the normalized default's Q' moves with them."""
+  def q_after_learn(cfg, scale):
+    learner = inforl_jax.make_train(cfg).learner
+    ts = learner.init(jax.random.PRNGKey(0))
+    key_roll, keys_learn = learner.iteration_keys(jax.random.PRNGKey(1))
+    env_state, data = learner.rollout(ts, key_roll)
+    s = ts.obs_stats
+    ts = ts.replace(obs_stats=s.replace(count=s.count + 50.0, mean=s.mean + scale,
+                                        m2=s.m2 + 50.0 * scale ** 2))
+    new, m = learner.learn(ts, env_state, data, keys_learn, inforl_jax.Hyper.from_config(cfg))
+    return new.posterior_params, m["reward_posterior"]  # Q' trained, and the reward it gave
+
+  raw = toy_config(posterior_raw_obs=True)
+  assert _leaves_equal(q_after_learn(raw, 0.0), q_after_learn(raw, 3.0))
+  normalized = toy_config()
+  (q_a, r_a), (q_b, r_b) = q_after_learn(normalized, 0.0), q_after_learn(normalized, 3.0)
+  assert not _leaves_equal(q_a, q_b) and r_a != r_b
