@@ -142,16 +142,18 @@ case "$stage" in
     # (146 deg against 204 deg without), and the fan narrows as training goes on, so
     # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
-    # (session 13: ant_seeds asks whether the GPU ant's fan, too, is widest early (CPU, session
-    # 12: 204 deg at 8M steps, 163 deg at 16M) and how much it varies over seeds: two more seeds
-    # of the shipped config to 200 iterations (65.5M steps; the shipped run's return was 2,100
-    # there), every 40th iteration kept and packed into history.tar.gz for the CPU to evaluate;
-    # the later --total-steps and --checkpoint-every win over sweep's)
+    # (session 13, CPU: the fan is widest early (seed 2: 236 deg at 9.2M steps, 203 deg at 12.3M),
+    # and noise of a fixed size, 0.5 m/s on the raw (vx, vy) (--posterior-raw-obs), ordered it
+    # best: 180 deg, abs Spearman 0.95 at 8.1M; noise on normalized entries grows with the fan,
+    # so it cannot reward widening. ant_raw: two seeds of that config to 200 iterations (65.5M
+    # steps; the shipped run's return was 2,100 there), every 40th iteration kept and packed into
+    # history.tar.gz for the CPU to evaluate; the later --total-steps and --checkpoint-every win
+    # over sweep's)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "ant_seeds ant_direction 20 --seeds 1 2 --total-steps ${ANT_SEEDS_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 $VEL 13 14"; do
+             "ant_raw ant_direction 20 --seeds 0 1 --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
