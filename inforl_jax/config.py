@@ -65,7 +65,8 @@ class Config:
   `posterior_input_noise` is in the entries' own units (m/s for a velocity). Normalized noise
   scales with the spread of the behaviour: codes that spread further apart (a wider fan of
   directions) widen the normalizer by as much, so they stand out no more from the noise. Raw
-  noise has a fixed size, against which a wider spread does pay."""
+  noise has a fixed size, against which a wider spread can pay (results/NOTES.md, session 13:
+  on the CPU ant it ordered one seed's fan better and widened none)."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000

@@ -143,9 +143,10 @@ case "$stage" in
     # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
     VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
     # (session 13, CPU: the fan is widest early (seed 2: 236 deg at 9.2M steps, 203 deg at 12.3M),
-    # and noise of a fixed size, 0.5 m/s on the raw (vx, vy) (--posterior-raw-obs), ordered it
-    # best: 180 deg, abs Spearman 0.95 at 8.1M; noise on normalized entries grows with the fan,
-    # so it cannot reward widening. ant_raw: two seeds of that config to 200 iterations (65.5M
+    # and noise of a fixed size, 0.5 m/s on the raw (vx, vy) (--posterior-raw-obs), gave the
+    # best-ordered CPU fan for one seed (180 deg, abs Spearman 0.95 at 8.1M) but not for another
+    # (193 deg, 0.88); noise on normalized entries grows with the fan, so it cannot reward
+    # widening, and noise in m/s might. ant_raw: two seeds of that config to 200 iterations (65.5M
     # steps; the shipped run's return was 2,100 there), every 40th iteration kept and packed into
     # history.tar.gz for the CPU to evaluate; the later --total-steps and --checkpoint-every win
     # over sweep's)
