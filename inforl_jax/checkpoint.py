@@ -83,13 +83,13 @@ def restore(ckpt_dir: str, template: TrainState, step: int | None = None,
   checkpoint (a params-only one leaves the template's optimizer states). Arrays are placed with
   `sharding` (default: this process's first device), not with the layout they were saved from,
   so a checkpoint restores on any device count."""
-  step = latest_step(ckpt_dir) if step is None else step
-  if step is None:
+  steps = all_steps(ckpt_dir)
+  if not steps:
     raise CheckpointError(f"no checkpoint in {ckpt_dir}: nothing to resume from "
                           "(start a new run without --resume)")
-  if step not in all_steps(ckpt_dir):
-    raise CheckpointError(f"no checkpoint of iteration {step} in {ckpt_dir}: it holds "
-                          f"{all_steps(ckpt_dir) or 'none'}")
+  step = steps[-1] if step is None else step
+  if step not in steps:
+    raise CheckpointError(f"no checkpoint of iteration {step} in {ckpt_dir}: it holds {steps}")
   sharding = sharding or jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
   part = _policy_part if is_params_only(ckpt_dir) else _learner_part
   abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=sharding),

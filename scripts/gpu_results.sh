@@ -102,9 +102,10 @@ for cfg in glob.glob("/tmp/runs/*/*/config.json"):
       shutil.copy2(os.path.join(src, f), full)
   # a point that kept every checkpoint (--keep-checkpoints 0): the earlier ones too, each as its
   # own params-only point, for evaluating the run along its training
-  for it in checkpoint.all_steps(os.path.join(src, "checkpoints"))[:-1]:
-    if json.load(open(cfg)).get("keep_checkpoints") == 0:
-      export_run(src, src.replace("/tmp/runs", "/tmp/history/runs") + f"-it{it}", step=it)
+  with open(cfg) as f:
+    keeps_all = json.load(f).get("keep_checkpoints") == 0
+  for it in checkpoint.all_steps(os.path.join(src, "checkpoints"))[:-1] if keeps_all else ():
+    export_run(src, src.replace("/tmp/runs", "/tmp/history/runs") + f"-it{it}", step=it)
 for f in glob.glob("/tmp/runs/*/sweep.*"):
   for root in ("/tmp/packed", "/tmp/full/runs"):
     os.makedirs(os.path.dirname(f.replace("/tmp/runs", root)), exist_ok=True)
