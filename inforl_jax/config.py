@@ -36,6 +36,15 @@ class Config:
   env's registered default (continuous for locomotion, categorical with K = goals for Fetch)."""
   latent_dim: int = 0
   """Code dimension d (continuous) or categories K (categorical); 0 = the env's default."""
+  circular_code: bool = False
+  """Continuous codes: read each entry of c as an angle 2 pi c, so c and c + 1 are one code.
+  The policy and value see (cos, sin) of it and Q' predicts that point on the unit circle,
+  scored by the squared chord over (2 pi)^2 (the squared error in code units for small
+  errors, so lambda keeps its meaning). A linear code's ends, c = 0 and c = 1, are the worst
+  pair to confuse, so a posterior trained by MSE keeps their behaviours apart: for a direction
+  that caps a fan of headings below the full circle. On a circle no pair of codes is special,
+  and the posterior reward is highest when the headings spread evenly around it. Not the
+  paper's (which has Uniform(0, 1) and MSE); the code is still drawn from Uniform(0, 1)."""
   posterior_weight: float = 1.0
   """lambda: weight of the posterior reward in `r_env + lambda * r_post`; 0 gives plain PPO."""
   center_posterior_reward: bool = False
@@ -195,6 +204,9 @@ class Config:
       raise ConfigError(f"latent must be one of {LATENT_TYPES} (or auto), got {self.latent!r}")
     if self.latent == "continuous" and self.latent_dim < 1:
       raise ConfigError(f"latent_dim must be >= 1 for continuous codes, got {self.latent_dim}")
+    if self.circular_code and self.latent != "continuous":
+      raise ConfigError("circular_code needs a continuous code (--latent continuous); "
+                        f"{self.env} has {self.latent}")
     if self.latent == "categorical" and self.latent_dim < 2:
       raise ConfigError(f"latent_dim (categories K) must be >= 2, got {self.latent_dim}")
     if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):

@@ -23,7 +23,11 @@ class LatentPrior:
   logprob_min: float = -10.0
   """Categorical: lower clip of log Q'(c | s, a) in the reward (see Config)."""
   centered: bool = False
-  """Continuous: add dim/12 to the reward, so that predicting the prior mean scores 0."""
+  """Continuous: add the chance loss (dim/12; circular: dim/(2 pi)^2) to the reward, so that
+  predicting the prior mean scores 0."""
+  circular: bool = False
+  """Continuous: every entry of c is an angle 2 pi c, so c and c + 1 are the same code (see
+  `Config.circular_code`)."""
 
   @property
   def size(self) -> int:
@@ -31,9 +35,34 @@ class LatentPrior:
     return self.dim
 
   @property
+  def encoded_size(self) -> int:
+    """Length of the code as the policy and value read it (`encode`)."""
+    return 2 * self.dim if self.circular else self.dim
+
+  @property
   def posterior_size(self) -> int:
-    """Outputs of Q': a prediction of c (continuous) or K logits (categorical)."""
-    return self.dim
+    """Outputs of Q': a prediction of c (continuous), of (cos, sin) 2 pi c per entry
+    (circular), or K logits (categorical)."""
+    return 2 * self.dim if self.circular else self.dim
+
+  def _circle(self, code: jax.Array) -> jax.Array:
+    """`[..., 2 dim]`: (cos 2 pi c, sin 2 pi c) of every entry, cosines first."""
+    angle = 2.0 * math.pi * code
+    return jnp.concatenate([jnp.cos(angle), jnp.sin(angle)], -1)
+
+  def _sq_error(self, out: jax.Array, code: jax.Array) -> jax.Array:
+    """Continuous codes' squared error `[...]`. Circular: the squared chord between Q''s point
+    and the code's on the unit circle, over (2 pi)^2, so that for small errors it is the
+    squared error in code units, as the linear one is, and lambda keeps its meaning."""
+    if self.circular:
+      return jnp.sum(jnp.square(out - self._circle(code)), axis=-1) / (2.0 * math.pi) ** 2
+    return jnp.sum(jnp.square(out - code), axis=-1)
+
+  @property
+  def chance_error(self) -> float:
+    """`_sq_error` of a Q' that predicts the prior mean: dim/12 (the variance of U(0, 1)), or
+    for circular codes the circle's centre, one squared radius per entry over (2 pi)^2."""
+    return self.dim / (2.0 * math.pi) ** 2 if self.circular else self.dim / 12.0
 
   def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
     """Draws codes of shape `[*shape, size]`."""
@@ -45,35 +74,45 @@ class LatentPrior:
   def encode(self, code: jax.Array) -> jax.Array:
     """Network input for a code `[..., size]`: continuous codes are centred to [-1, 1] so the
     code has the same scale as normalized observations; one-hot codes are used as they are."""
+    if self.circular:
+      return self._circle(code)
     if self.kind == "continuous":
       return 2.0 * code - 1.0
     return code
 
   def posterior_loss(self, out: jax.Array, code: jax.Array) -> jax.Array:
-    """Per-sample training loss of Q' `[...]`: squared error (continuous), cross-entropy
-    (categorical)."""
+    """Per-sample training loss of Q' `[...]`: squared error (continuous; circular: see
+    `_sq_error`), cross-entropy (categorical)."""
     if self.kind == "continuous":
-      return jnp.sum(jnp.square(out - code), axis=-1)
+      return self._sq_error(out, code)
     return -jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
 
   def posterior_reward(self, out: jax.Array, code: jax.Array) -> jax.Array:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered`. Categorical: log Q'(c|s,a) +
+    always predicts the prior mean), plus dim/12 when `centered` (circular: `_sq_error` and
+    `chance_error`). Categorical: log Q'(c|s,a) +
     log K, i.e. the variational mutual-information term with the code entropy added, so a
     uniform (chance) posterior gives 0, a perfect one log K, and a confident wrong one at least
     `logprob_min + log K`.
     """
     if self.kind == "continuous":
-      r = -jnp.sum(jnp.square(out - code), axis=-1)
-      return r + self.dim / 12.0 if self.centered else r
+      r = -self._sq_error(out, code)
+      return r + self.chance_error if self.centered else r
     logp = jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
     return jnp.maximum(logp, self.logprob_min) + math.log(self.dim)
 
   def posterior_accuracy(self, out: jax.Array, code: jax.Array) -> jax.Array:
     """Per-sample quality for logging `[...]`: 1 if the argmax is right (categorical); for
-    continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact)."""
+    continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact); for circular ones the
+    error is each entry's distance around the circle, at most 1/2, doubled."""
+    if self.circular:
+      n = self.dim
+      guess = jnp.arctan2(out[..., n:], out[..., :n]) / (2.0 * math.pi)
+      dist = jnp.abs((guess - code + 0.5) % 1.0 - 0.5)
+      err = 2.0 * jnp.sqrt(jnp.sum(jnp.square(dist), axis=-1) / n)
+      return jnp.clip(1.0 - err, 0.0, 1.0)
     if self.kind == "continuous":
       err = jnp.sqrt(jnp.sum(jnp.square(out - code), axis=-1) / self.dim)
       return jnp.clip(1.0 - err, 0.0, 1.0)
@@ -89,7 +128,9 @@ class LatentPrior:
 
 
 def make_prior(kind: str, dim: int, logprob_min: float = -10.0,
-               centered: bool = False) -> LatentPrior:
+               centered: bool = False, circular: bool = False) -> LatentPrior:
   if kind not in ("continuous", "categorical"):
     raise ValueError(f"unknown latent type {kind!r}; use continuous or categorical")
-  return LatentPrior(kind, dim, logprob_min, centered)
+  if circular and kind != "continuous":
+    raise ValueError("a circular code must be continuous; categorical codes have no order")
+  return LatentPrior(kind, dim, logprob_min, centered, circular)

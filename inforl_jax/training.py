@@ -29,13 +29,13 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   config = config.resolved()
   env = envs_mjx.make(config.env)
   prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min,
-                     config.center_posterior_reward)
+                     config.center_posterior_reward, config.circular_code)
   tenv = TrainingEnv(env, prior, config.episode_length, full_restart=config.full_restart)
   outside = [i for i in config.posterior_obs_indices if i >= tenv.obs_size]
   if outside:
     raise ConfigError(f"posterior_obs_indices {outside} are outside {config.env}'s observation "
                       f"(entries 0..{tenv.obs_size - 1})")
-  networks = make_networks(tenv.obs_size, tenv.action_size, prior.size, prior.posterior_size,
+  networks = make_networks(tenv.obs_size, tenv.action_size, prior.encoded_size, prior.posterior_size,
                            config.policy_hidden, config.value_hidden, config.posterior_hidden,
                            config.network_dtype, config.posterior_obs_indices,
                            config.posterior_action)

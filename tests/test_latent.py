@@ -55,6 +55,29 @@ def test_centered_continuous_posterior_reward_is_zero_at_chance():
       k.posterior_reward(logits, code))
 
 
+def test_circular_code_joins_its_ends():
+  p = make_prior("continuous", 1, centered=True, circular=True)
+  assert (p.size, p.encoded_size, p.posterior_size) == (1, 2, 2)
+  c = jnp.array([[0.0], [0.25], [0.98]])
+  np.testing.assert_allclose(p.encode(c), [[1, 0], [0, 1], [math.cos(-0.04 * math.pi),
+                                                           math.sin(-0.04 * math.pi)]], atol=1e-6)
+  np.testing.assert_allclose(p.encode(c + 1.0), p.encode(c), atol=1e-5)  # c and c + 1: one code
+  exact = p.encode(c)
+  np.testing.assert_allclose(p.posterior_reward(exact, c), p.chance_error, rtol=1e-6)
+  np.testing.assert_allclose(p.posterior_accuracy(exact, c), 1.0, atol=1e-5)
+  # 0.98 and 0.02 are 0.04 apart around the circle, not 0.96 as on the line
+  near = p.encode(jnp.array([[0.02]]))
+  err = p.chance_error - p.posterior_reward(near, jnp.array([[0.98]]))
+  np.testing.assert_allclose(err, 0.04 ** 2, rtol=0.01)  # squared error in code units
+  np.testing.assert_allclose(p.posterior_accuracy(near, jnp.array([[0.98]])), 1 - 2 * 0.04, atol=1e-5)
+  np.testing.assert_allclose(p.posterior_loss(near, jnp.array([[0.98]])), err, rtol=1e-5)
+  # the circle's centre is chance: the centered reward is 0 there, for every code
+  codes = p.sample(jax.random.PRNGKey(6), (100,))
+  np.testing.assert_allclose(p.posterior_reward(jnp.zeros((100, 2)), codes), 0.0, atol=1e-6)
+  with pytest.raises(ValueError, match="circular code must be continuous"):
+    make_prior("categorical", 3, circular=True)
+
+
 @pytest.mark.parametrize("k", [2, 3, 4])
 def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
   p = make_prior("categorical", k, logprob_min=-10.0)

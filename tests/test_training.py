@@ -75,6 +75,28 @@ def test_posterior_reward_makes_the_policy_encode_the_code():
   assert info["episode_return"][-1] < plain["episode_return"][-1]  # it paid for the signal
 
 
+def test_circular_code_trains_and_the_networks_read_its_point_on_the_circle():
+  cfg = toy_config(env="toy_cost", latent="continuous", latent_dim=1, circular_code=True,
+                   center_posterior_reward=True, num_envs=64, batch_size=64, num_minibatches=4,
+                   unroll_length=8, num_updates_per_batch=4, total_steps=64 * 4 * 8 * 40,
+                   episode_length=50, entropy_cost=1e-3, learning_rate=1e-3,
+                   posterior_learning_rate=1e-3)
+  out = {}
+  for lam in (0.0, 20.0):
+    ts, m = jax.jit(inforl_jax.make_train(cfg.replace(posterior_weight=lam)))(jax.random.PRNGKey(0))
+    out[lam] = jax.device_get(m)
+  # (position, velocity) and (cos, sin) of the code; Q' predicts the point on the circle
+  assert ts.params.policy["params"]["Dense_0"]["kernel"].shape[0] == 2 + 2
+  assert ts.posterior_params["params"]["Dense_2"]["kernel"].shape[1] == 2
+  plain, info = out[0.0], out[20.0]
+  # the centered reward starts at chance (0) and InfoRL pays action cost to raise it further
+  assert abs(info["reward_posterior"][0]) < 0.02
+  assert info["reward_posterior"][-10:].mean() > plain["reward_posterior"][-10:].mean() + 0.002
+  assert info["episode_return"][-1] < plain["episode_return"][-1]
+  with pytest.raises(inforl_jax.ConfigError, match="circular_code needs a continuous code"):
+    toy_config(latent="categorical", latent_dim=2, circular_code=True).resolved()
+
+
 def test_host_train_writes_run_dir_and_resumes(tmp_path):
   cfg = toy_config(out=str(tmp_path), run_name="r")
   s = inforl_jax.train(cfg, quiet=True)
