@@ -39,8 +39,8 @@ class Config:
   circular_code: bool = False
   """Continuous codes: read each entry of c as an angle 2 pi c, so c and c + 1 are one code.
   The policy and value see (cos, sin) of it and Q' predicts that point on the unit circle,
-  scored by the squared chord over (2 pi)^2 (the squared error in code units for small
-  errors, so lambda keeps its meaning). A linear code's ends, c = 0 and c = 1, are the worst
+  scored by the squared chord over 12 (so that chance, the circle's centre, errs by d/12 as a
+  linear code's prior mean does, and lambda keeps its meaning). A linear code's ends, c = 0 and c = 1, are the worst
   pair to confuse, so a posterior trained by MSE keeps their behaviours apart: for a direction
   that caps a fan of headings below the full circle. On a circle no pair of codes is special,
   and the posterior reward is highest when the headings spread evenly around it. Not the

@@ -23,8 +23,8 @@ class LatentPrior:
   logprob_min: float = -10.0
   """Categorical: lower clip of log Q'(c | s, a) in the reward (see Config)."""
   centered: bool = False
-  """Continuous: add the chance loss (dim/12; circular: dim/(2 pi)^2) to the reward, so that
-  predicting the prior mean scores 0."""
+  """Continuous: add dim/12 to the reward, so that predicting the prior mean (circular: the
+  circle's centre) scores 0."""
   circular: bool = False
   """Continuous: every entry of c is an angle 2 pi c, so c and c + 1 are the same code (see
   `Config.circular_code`)."""
@@ -52,17 +52,18 @@ class LatentPrior:
 
   def _sq_error(self, out: jax.Array, code: jax.Array) -> jax.Array:
     """Continuous codes' squared error `[...]`. Circular: the squared chord between Q''s point
-    and the code's on the unit circle, over (2 pi)^2, so that for small errors it is the
-    squared error in code units, as the linear one is, and lambda keeps its meaning."""
+    and the code's on the unit circle, over 12, so that a Q' that predicts the circle's centre
+    (chance) errs by dim/12 as a linear code's prior mean does: the reward spans the same range
+    and lambda keeps its meaning. (Scaled instead to match small errors in code units, over
+    (2 pi)^2, a weak code signal earned 3.3x less, and a CPU ant at lambda 20 never left chance.)"""
     if self.circular:
-      return jnp.sum(jnp.square(out - self._circle(code)), axis=-1) / (2.0 * math.pi) ** 2
+      return jnp.sum(jnp.square(out - self._circle(code)), axis=-1) / 12.0
     return jnp.sum(jnp.square(out - code), axis=-1)
 
   @property
   def chance_error(self) -> float:
-    """`_sq_error` of a Q' that predicts the prior mean: dim/12 (the variance of U(0, 1)), or
-    for circular codes the circle's centre, one squared radius per entry over (2 pi)^2."""
-    return self.dim / (2.0 * math.pi) ** 2 if self.circular else self.dim / 12.0
+    """`_sq_error` of a Q' that predicts the prior mean (circular: the circle's centre): dim/12."""
+    return self.dim / 12.0
 
   def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
     """Draws codes of shape `[*shape, size]`."""
@@ -91,8 +92,7 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered` (circular: `_sq_error` and
-    `chance_error`). Categorical: log Q'(c|s,a) +
+    always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`). Categorical: log Q'(c|s,a) +
     log K, i.e. the variational mutual-information term with the code entropy added, so a
     uniform (chance) posterior gives 0, a perfect one log K, and a confident wrong one at least
     `logprob_min + log K`.

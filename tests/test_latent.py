@@ -63,12 +63,12 @@ def test_circular_code_joins_its_ends():
                                                            math.sin(-0.04 * math.pi)]], atol=1e-6)
   np.testing.assert_allclose(p.encode(c + 1.0), p.encode(c), atol=1e-5)  # c and c + 1: one code
   exact = p.encode(c)
-  np.testing.assert_allclose(p.posterior_reward(exact, c), p.chance_error, rtol=1e-6)
+  np.testing.assert_allclose(p.posterior_reward(exact, c), 1 / 12, rtol=1e-6)
   np.testing.assert_allclose(p.posterior_accuracy(exact, c), 1.0, atol=1e-5)
   # 0.98 and 0.02 are 0.04 apart around the circle, not 0.96 as on the line
   near = p.encode(jnp.array([[0.02]]))
   err = p.chance_error - p.posterior_reward(near, jnp.array([[0.98]]))
-  np.testing.assert_allclose(err, 0.04 ** 2, rtol=0.01)  # squared error in code units
+  np.testing.assert_allclose(err, (2 * math.pi * 0.04) ** 2 / 12, rtol=0.01)  # chord^2 / 12
   np.testing.assert_allclose(p.posterior_accuracy(near, jnp.array([[0.98]])), 1 - 2 * 0.04, atol=1e-5)
   np.testing.assert_allclose(p.posterior_loss(near, jnp.array([[0.98]])), err, rtol=1e-5)
   # the circle's centre is chance: the centered reward is 0 there, for every code

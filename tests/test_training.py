@@ -90,8 +90,9 @@ def test_circular_code_trains_and_the_networks_read_its_point_on_the_circle():
   assert ts.posterior_params["params"]["Dense_2"]["kernel"].shape[1] == 2
   plain, info = out[0.0], out[20.0]
   # the centered reward starts at chance (0) and InfoRL pays action cost to raise it further
-  assert abs(info["reward_posterior"][0]) < 0.02
-  assert info["reward_posterior"][-10:].mean() > plain["reward_posterior"][-10:].mean() + 0.002
+  assert abs(info["reward_posterior"][0]) < 0.05
+  assert info["reward_posterior"][-10:].mean() > plain["reward_posterior"][-10:].mean() + 0.02
+  assert info["posterior_accuracy_rollout"][-5:].mean() > 0.85
   assert info["episode_return"][-1] < plain["episode_return"][-1]
   with pytest.raises(inforl_jax.ConfigError, match="circular_code needs a continuous code"):
     toy_config(latent="categorical", latent_dim=2, circular_code=True).resolved()
