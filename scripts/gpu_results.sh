@@ -151,15 +151,13 @@ case "$stage" in
     # steps; the shipped run's return was 2,100 there), every 40th iteration kept and packed into
     # history.tar.gz for the CPU to evaluate; the later --total-steps and --checkpoint-every win
     # over sweep's)
-    # (session 14: ant_circ, the code read as an angle (--circular-code): on a line the ends
-    # c = 0 and 1 are the pair Q' must keep furthest apart, which caps the fan below the full
-    # circle; on a circle no pair is special. With its lambda = 0 twin, every 40th iteration kept)
+    # (session 14, CPU: the code read as an angle, --circular-code, folded the ant's fan, out
+    # and back over 141-164 deg with abs Spearman 0.39-0.47, so it is not among these sweeps)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "ant_raw ant_direction 20 --seeds 0 1 --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14" \
-             "ant_circ ant_direction 0 20 --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 --circular-code true $VEL 13 14"; do
+             "ant_raw ant_direction 20 --seeds 0 1 --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
