@@ -7,6 +7,7 @@ optimizer state: a third of the size, enough for `inforl_jax.evaluate`, not for 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
@@ -26,15 +27,59 @@ def export_run(src: str, dst: str, *, with_eval: bool = True, step: int | None =
     raise ConfigError(f"{src} is not a run directory (no config.json)")
   if os.path.exists(os.path.join(dst, "config.json")):
     raise ConfigError(f"{dst} already holds a run: remove it first")
-  _, ts = load(src, step)  # fails with CheckpointError before anything is written
+  learner, ts = load(src, step)  # fails with CheckpointError before anything is written
   os.makedirs(dst, exist_ok=True)
   for name in COPIED:
     if os.path.exists(os.path.join(src, name)):
       shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
+  if step is not None:
+    _cut_at(dst, int(ts.iteration), learner.config.steps_per_iteration)
   checkpoint.save_params_only(os.path.join(dst, "checkpoints"), ts)
   if with_eval and step is None and os.path.isdir(os.path.join(src, "eval")):
     shutil.copytree(os.path.join(src, "eval"), os.path.join(dst, "eval"), dirs_exist_ok=True)
   return dst
+
+
+def _cut_at(dst: str, iteration: int, steps_per_iteration: int) -> None:
+  """Makes an export of an earlier iteration say what that iteration's run was: metrics rows up
+  to it, the budget it had reached, and the training sessions that led there. A session that
+  went on past it counts with the share of its wall-clock of the iterations it ran up to it,
+  marked `wall_s_estimated` (only its end was timed)."""
+  path = os.path.join(dst, "metrics.jsonl")
+  if os.path.exists(path):
+    with open(path) as f:
+      rows = [line for line in f if line.strip() and json.loads(line)["iteration"] <= iteration]
+    with open(path, "w") as f:
+      f.writelines(rows)
+  path = os.path.join(dst, "config.json")
+  with open(path) as f:
+    cfg = json.load(f)
+  cfg["total_steps"] = iteration * steps_per_iteration
+  with open(path, "w") as f:
+    json.dump(cfg, f, indent=2)
+  path = os.path.join(dst, "run_info.json")
+  if not os.path.exists(path):
+    return
+  with open(path) as f:
+    info = json.load(f)
+  kept, start = [], 0
+  for sess in info.get("sessions", []):
+    end = sess.get("iteration", 0)
+    if end <= iteration:
+      kept.append(sess)
+    elif start < iteration:
+      frac = (iteration - start) / (end - start)
+      part = {**sess, "iteration": iteration, "env_steps": iteration * steps_per_iteration,
+              "wall_s_estimated": True}
+      for k in ("wall_s", "wall_s_with_compile"):
+        if k in sess:
+          part[k] = sess[k] * frac
+      kept.append(part)
+    start = end
+  info["sessions"] = kept
+  info["exported_iteration"] = iteration
+  with open(path, "w") as f:
+    json.dump(info, f, indent=1)
 
 
 def main(argv=None) -> int:

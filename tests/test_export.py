@@ -1,6 +1,8 @@
 """Exported run directories: small params-only checkpoints that load and evaluate but refuse
 to resume."""
 
+import json
+
 import jax
 import numpy as np
 import pytest
@@ -47,8 +49,20 @@ def test_keep_checkpoints_zero_keeps_every_step_and_export_picks_one(tmp_path):
   assert int(at2.iteration) == 2 and int(last.iteration) == 5
   assert not all(np.array_equal(x, y) for x, y in zip(jax.tree.leaves(at2.params),
                                                       jax.tree.leaves(last.params), strict=True))
-  with pytest.raises(checkpoint.CheckpointError, match=r"iteration 7 .* holds \[1, 2, 3, 4, 5\]"):
-    export_run(every, str(tmp_path / "at7"), step=7)
-  assert not (tmp_path / "at7").exists()  # nothing written for a step that is not there
+  # the export says what iteration 2's run was: its metrics, budget and share of the wall-clock
+  rows = [json.loads(line) for line in open(f"{early}/metrics.jsonl")]
+  assert [r["iteration"] for r in rows] == [1, 2]
+  assert json.load(open(f"{early}/config.json"))["total_steps"] == 2 * 16 * 2 * 4
+  full, cut = (json.load(open(f"{d}/run_info.json"))["sessions"] for d in (every, early))
+  assert len(cut) == 1 and cut[0]["iteration"] == 2 and cut[0]["wall_s_estimated"]
+  assert cut[0]["wall_s"] == pytest.approx(full[0]["wall_s"] * 2 / 5)
+  # trained on in a second session: an iteration the first ended at keeps that session whole
+  inforl_jax.train(resume=every, quiet=True, evaluate=False, total_steps=16 * 2 * 4 * 7)
+  at5 = export_run(every, str(tmp_path / "at5"), step=5)
+  assert json.load(open(f"{at5}/run_info.json"))["sessions"] == full
+  assert [json.loads(line)["iteration"] for line in open(f"{at5}/metrics.jsonl")] == [1, 2, 3, 4, 5]
+  with pytest.raises(checkpoint.CheckpointError, match=r"iteration 8 .* holds \[1, 2, 3, 4, 5, 6, 7\]"):
+    export_run(every, str(tmp_path / "at8"), step=8)
+  assert not (tmp_path / "at8").exists()  # nothing written for a step that is not there
   with pytest.raises(inforl_jax.ConfigError, match="keep_checkpoints"):
     toy_config(keep_checkpoints=-1).resolved()
