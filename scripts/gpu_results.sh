@@ -153,11 +153,12 @@ case "$stage" in
     # over sweep's)
     # (session 14, CPU: the code read as an angle, --circular-code, folded the ant's fan, out
     # and back over 141-164 deg with abs Spearman 0.39-0.47, so it is not among these sweeps)
-    # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one)
+    # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one;
+    # ANT_RAW_WEIGHTS="0 20" ANT_RAW_SEEDS=0: the ship's lambda = 0 twin in place of seed 1)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "ant_raw ant_direction 20 --seeds 0 1 --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every 40 --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14"; do
+             "ant_raw ant_direction ${ANT_RAW_WEIGHTS:-20} --seeds ${ANT_RAW_SEEDS:-0 1} --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every ${ANT_RAW_EVERY:-40} --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
