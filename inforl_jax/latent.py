@@ -74,7 +74,8 @@ class LatentPrior:
 
   def encode(self, code: jax.Array) -> jax.Array:
     """Network input for a code `[..., size]`: continuous codes are centred to [-1, 1] so the
-    code has the same scale as normalized observations; one-hot codes are used as they are."""
+    code has the same scale as normalized observations, circular ones become their point
+    (cos, sin) on the unit circle `[..., 2 size]`; one-hot codes are used as they are."""
     if self.circular:
       return self._circle(code)
     if self.kind == "continuous":
@@ -92,8 +93,8 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`). Categorical: log Q'(c|s,a) +
-    log K, i.e. the variational mutual-information term with the code entropy added, so a
+    always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`).
+    Categorical: log Q'(c|s,a) + log K, i.e. the variational mutual-information term with the code entropy added, so a
     uniform (chance) posterior gives 0, a perfect one log K, and a confident wrong one at least
     `logprob_min + log K`.
     """
