@@ -42,8 +42,9 @@ class Config:
   scored by the squared chord over 12 (so that chance, the circle's centre, errs by d/12 as a
   linear code's prior mean does, and lambda keeps its meaning). A linear code's ends, c = 0 and
   c = 1, are the worst pair to confuse, so a posterior trained by MSE keeps their behaviours
-  apart: for a direction that caps a fan of headings below the full circle. On a circle no pair of codes is special,
-  and the posterior reward is highest when the headings spread evenly around it. Not the
+  apart: for a direction that caps a fan of headings below the full circle. On a circle no
+  pair of codes is special, and the posterior reward is highest when the headings spread
+  evenly around it. Not the
   paper's (which has Uniform(0, 1) and MSE); the code is still drawn from Uniform(0, 1). On the
   CPU ant (results/NOTES.md, session 14) the fan folded instead: out and back across one arc."""
   posterior_weight: float = 1.0

@@ -60,11 +60,6 @@ class LatentPrior:
       return jnp.sum(jnp.square(out - self._circle(code)), axis=-1) / 12.0
     return jnp.sum(jnp.square(out - code), axis=-1)
 
-  @property
-  def chance_error(self) -> float:
-    """`_sq_error` of a Q' that predicts the prior mean (circular: the circle's centre): dim/12."""
-    return self.dim / 12.0
-
   def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
     """Draws codes of shape `[*shape, size]`."""
     if self.kind == "continuous":
@@ -94,13 +89,13 @@ class LatentPrior:
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
     always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`).
-    Categorical: log Q'(c|s,a) + log K, i.e. the variational mutual-information term with the code entropy added, so a
-    uniform (chance) posterior gives 0, a perfect one log K, and a confident wrong one at least
-    `logprob_min + log K`.
+    Categorical: log Q'(c|s,a) + log K, i.e. the variational mutual-information term with the
+    code entropy added, so a uniform (chance) posterior gives 0, a perfect one log K, and a
+    confident wrong one at least `logprob_min + log K`.
     """
     if self.kind == "continuous":
       r = -self._sq_error(out, code)
-      return r + self.chance_error if self.centered else r
+      return r + self.dim / 12.0 if self.centered else r
     logp = jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
     return jnp.maximum(logp, self.logprob_min) + math.log(self.dim)
 

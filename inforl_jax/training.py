@@ -35,10 +35,10 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   if outside:
     raise ConfigError(f"posterior_obs_indices {outside} are outside {config.env}'s observation "
                       f"(entries 0..{tenv.obs_size - 1})")
-  networks = make_networks(tenv.obs_size, tenv.action_size, prior.encoded_size, prior.posterior_size,
-                           config.policy_hidden, config.value_hidden, config.posterior_hidden,
-                           config.network_dtype, config.posterior_obs_indices,
-                           config.posterior_action)
+  networks = make_networks(tenv.obs_size, tenv.action_size, prior.encoded_size,
+                           prior.posterior_size, config.policy_hidden, config.value_hidden,
+                           config.posterior_hidden, config.network_dtype,
+                           config.posterior_obs_indices, config.posterior_action)
   par = (parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)
          if data_parallel else None)
   return Learner(config, tenv, networks, prior, par)
