@@ -153,12 +153,16 @@ case "$stage" in
     # over sweep's)
     # (session 14, CPU: the code read as an angle, --circular-code, folded the ant's fan, out
     # and back over 141-164 deg with abs Spearman 0.39-0.47, so it is not among these sweeps)
+    # (session 15, CPU, two seeds: lambda 60 with noise 1.0 m/s on the raw (vx, vy) kept the fan
+    # at 211-279 deg past 12M steps, ordered to abs Spearman 0.82-0.91 only; on the GPU, with
+    # its twin and a checkpoint every 10 iterations (3.3M steps):
+    # ANT_RAW_WEIGHTS="0 60" ANT_RAW_NOISE=1.0 ANT_RAW_STEPS=32768000 ANT_RAW_EVERY=10)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one;
     # ANT_RAW_WEIGHTS="0 20" ANT_RAW_SEEDS=0: the ship's lambda = 0 twin in place of seed 1)
     for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
              "walker_vel walker2d_speed 0 5 20 $VEL 8" \
-             "ant_raw ant_direction ${ANT_RAW_WEIGHTS:-20} --seeds ${ANT_RAW_SEEDS:-0 1} --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every ${ANT_RAW_EVERY:-40} --posterior-raw-obs true --posterior-input-noise 0.5 $VEL 13 14"; do
+             "ant_raw ant_direction ${ANT_RAW_WEIGHTS:-20} --seeds ${ANT_RAW_SEEDS:-0 1} --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every ${ANT_RAW_EVERY:-40} --posterior-raw-obs true --posterior-input-noise ${ANT_RAW_NOISE:-0.5} $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue
       sweep $name ${TRAIN_S:-360} --env $env --total-steps 200000000 --posterior-weights $weights &
