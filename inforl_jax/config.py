@@ -44,9 +44,9 @@ class Config:
   c = 1, are the worst pair to confuse, so a posterior trained by MSE keeps their behaviours
   apart: for a direction that caps a fan of headings below the full circle. On a circle no
   pair of codes is special, and the posterior reward is highest when the headings spread
-  evenly around it. Not the
-  paper's (which has Uniform(0, 1) and MSE); the code is still drawn from Uniform(0, 1). On the
-  CPU ant (results/NOTES.md, session 14) the fan folded instead: out and back across one arc."""
+  evenly around it. Not the paper's (which has Uniform(0, 1) and MSE); the code is still drawn
+  from Uniform(0, 1). On the CPU ant (results/NOTES.md, session 14) the fan folded instead: out
+  and back across one arc."""
   posterior_weight: float = 1.0
   """lambda: weight of the posterior reward in `r_env + lambda * r_post`; 0 gives plain PPO."""
   center_posterior_reward: bool = False

@@ -67,7 +67,7 @@ def test_circular_code_joins_its_ends():
   np.testing.assert_allclose(p.posterior_accuracy(exact, c), 1.0, atol=1e-5)
   # 0.98 and 0.02 are 0.04 apart around the circle, not 0.96 as on the line
   near = p.encode(jnp.array([[0.02]]))
-  err = 1 / 12 - p.posterior_reward(near, jnp.array([[0.98]]))  # centered: chance + reward
+  err = 1 / 12 - p.posterior_reward(near, jnp.array([[0.98]]))  # centered reward = 1/12 - error
   np.testing.assert_allclose(err, (2 * math.pi * 0.04) ** 2 / 12, rtol=0.01)  # chord^2 / 12
   np.testing.assert_allclose(p.posterior_accuracy(near, jnp.array([[0.98]])), 1 - 2 * 0.04, atol=1e-5)
   np.testing.assert_allclose(p.posterior_loss(near, jnp.array([[0.98]])), err, rtol=1e-5)
