@@ -54,6 +54,13 @@ class Config:
   posterior no better than guessing the prior mean scores 0, as the categorical reward does at
   chance. Uncentered, r_post < 0 on average, and where lambda * d/12 outweighs the env's reward
   per step, ending an episode early pays. Categorical codes: no effect."""
+  nonnegative_posterior_reward: bool = False
+  """Continuous codes, with `center_posterior_reward`: r_post = max(0, d/12 - ||Q'(s,a) - c||^2),
+  so that no step's total reward falls below the env's and ending an episode never pays, however
+  badly Q' reads a code. Without it, at large lambda a step that Q' cannot yet place (an ant at
+  rest at an episode's start, whose velocity says nothing of the code) costs up to lambda (1 -
+  d/12) per step, more than the env pays: the CPU ant at lambda 60 ended episodes of its end
+  codes within 5-40 steps (results/NOTES.md, session 15)."""
   posterior_logprob_min: float = -10.0
   """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
   confident wrong posterior cannot produce unbounded negative rewards."""
@@ -209,6 +216,10 @@ class Config:
     if self.circular_code and self.latent != "continuous":
       raise ConfigError("circular_code needs a continuous code (--latent continuous); "
                         f"{self.env} has {self.latent}")
+    if self.nonnegative_posterior_reward and not (
+        self.latent == "continuous" and self.center_posterior_reward):
+      raise ConfigError("nonnegative_posterior_reward needs a continuous code and "
+                        "--center-posterior-reward true (uncentered, r_post <= 0 would be all 0)")
     if self.latent == "categorical" and self.latent_dim < 2:
       raise ConfigError(f"latent_dim (categories K) must be >= 2, got {self.latent_dim}")
     if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):

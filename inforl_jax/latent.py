@@ -25,6 +25,9 @@ class LatentPrior:
   centered: bool = False
   """Continuous: add dim/12 to the reward, so that predicting the prior mean (circular: the
   circle's centre) scores 0."""
+  nonnegative: bool = False
+  """Continuous, centered: the reward is clipped below at 0 (see
+  `Config.nonnegative_posterior_reward`)."""
   circular: bool = False
   """Continuous: every entry of c is an angle 2 pi c, so c and c + 1 are the same code (see
   `Config.circular_code`)."""
@@ -88,14 +91,18 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`).
+    always predicts the prior mean), plus dim/12 when `centered` (circular: see `_sq_error`),
+    then clipped below at 0 when `nonnegative`.
     Categorical: log Q'(c|s,a) + log K, i.e. the variational mutual-information term with the
     code entropy added, so a uniform (chance) posterior gives 0, a perfect one log K, and a
     confident wrong one at least `logprob_min + log K`.
     """
     if self.kind == "continuous":
       r = -self._sq_error(out, code)
-      return r + self.dim / 12.0 if self.centered else r
+      if not self.centered:
+        return r
+      r = r + self.dim / 12.0
+      return jnp.maximum(r, 0.0) if self.nonnegative else r
     logp = jnp.sum(code * jax.nn.log_softmax(out), axis=-1)
     return jnp.maximum(logp, self.logprob_min) + math.log(self.dim)
 
@@ -124,9 +131,13 @@ class LatentPrior:
 
 
 def make_prior(kind: str, dim: int, logprob_min: float = -10.0,
-               centered: bool = False, circular: bool = False) -> LatentPrior:
+               centered: bool = False, circular: bool = False,
+               nonnegative: bool = False) -> LatentPrior:
   if kind not in ("continuous", "categorical"):
     raise ValueError(f"unknown latent type {kind!r}; use continuous or categorical")
   if circular and kind != "continuous":
     raise ValueError("a circular code must be continuous; categorical codes have no order")
-  return LatentPrior(kind, dim, logprob_min, centered, circular)
+  if nonnegative and not (centered and kind == "continuous"):
+    raise ValueError("a nonnegative posterior reward needs a centered continuous code")
+  return LatentPrior(kind, dim, logprob_min, centered=centered, nonnegative=nonnegative,
+                     circular=circular)

@@ -25,6 +25,8 @@ def _run_main(argv, capsys):
     (["--env", "toy_point", "--posterior-weight", "-1"], "posterior_weight (lambda) must be"),
     (["--env", "toy_point", "--latent-dim", "1", "--latent", "categorical"], "categories K"),
     (["--env", "toy_point", "--posterior-obs-indices", "0", "9"], "outside toy_point's observation"),
+    (["--env", "toy_point", "--nonnegative-posterior-reward", "true"],
+     "needs a continuous code and --center-posterior-reward true"),
 ])
 def test_bad_input_one_line_error_and_nothing_written(argv, msg, capsys, tmp_path):
   rc, out, err = _run_main(argv + ["--out", str(tmp_path)], capsys)

@@ -55,6 +55,21 @@ def test_centered_continuous_posterior_reward_is_zero_at_chance():
       k.posterior_reward(logits, code))
 
 
+def test_nonnegative_posterior_reward_clips_only_below_zero():
+  p = make_prior("continuous", 1, centered=True, nonnegative=True)
+  centered = make_prior("continuous", 1, centered=True)
+  code = jnp.array([[0.0], [0.0], [0.5]])
+  out = jnp.array([[0.1], [0.6], [0.5]])  # errors 0.01 and 0.36 (worse than chance), exact
+  np.testing.assert_allclose(centered.posterior_reward(out, code), [1 / 12 - 0.01, 1 / 12 - 0.36, 1 / 12],
+                             rtol=1e-5)
+  np.testing.assert_allclose(p.posterior_reward(out, code), [1 / 12 - 0.01, 0.0, 1 / 12], rtol=1e-5)
+  np.testing.assert_array_equal(p.posterior_loss(out, code), centered.posterior_loss(out, code))
+  with pytest.raises(ValueError, match="centered continuous"):
+    make_prior("continuous", 1, nonnegative=True)
+  with pytest.raises(ValueError, match="centered continuous"):
+    make_prior("categorical", 3, centered=True, nonnegative=True)
+
+
 def test_circular_code_joins_its_ends():
   p = make_prior("continuous", 1, centered=True, circular=True)
   assert (p.size, p.encoded_size, p.posterior_size) == (1, 2, 2)
