@@ -142,7 +142,10 @@ case "$stage" in
     # than 20 and less ordered). Session 12, CPU: noise 1.0 on (vx, vy) gave no wider a fan
     # (146 deg against 204 deg without), and the fan narrows as training goes on, so
     # ant_vel_noise is a low priority: SKIP=ant_vel_noise leaves it out.)
-    VEL="--posterior-action false --center-posterior-reward true --posterior-obs-indices"
+    # (session 16: VEL_EXTRA="--nonnegative-posterior-reward true" clips the centered r_post at 0:
+    # at lambda 60 the CPU ant ended its end codes' episodes within 5-40 steps, where Q' cannot
+    # yet read the code from an ant at rest and each step cost more than the env paid)
+    VEL="--posterior-action false --center-posterior-reward true ${VEL_EXTRA:-} --posterior-obs-indices"
     # (session 13, CPU: the fan is widest early (seed 2: 236 deg at 9.2M steps, 203 deg at 12.3M),
     # and noise of a fixed size, 0.5 m/s on the raw (vx, vy) (--posterior-raw-obs), gave the
     # best-ordered CPU fan for one seed (180 deg, abs Spearman 0.95 at 8.1M) but not for another
