@@ -56,11 +56,13 @@ class Config:
   per step, ending an episode early pays. Categorical codes: no effect."""
   nonnegative_posterior_reward: bool = False
   """Continuous codes, with `center_posterior_reward`: r_post = max(0, d/12 - ||Q'(s,a) - c||^2),
-  so that no step's total reward falls below the env's and ending an episode never pays, however
-  badly Q' reads a code. Without it, at large lambda a step that Q' cannot yet place (an ant at
-  rest at an episode's start, whose velocity says nothing of the code) costs up to lambda (1 -
-  d/12) per step, more than the env pays: the CPU ant at lambda 60 ended episodes of its end
-  codes within 5-40 steps (results/NOTES.md, session 15)."""
+  so that no step pays less than the env's own reward, however badly Q' reads the code, and a
+  badly read code cannot make ending the episode pay. Without it, a step that Q' reads worse
+  than chance costs lambda (error - d/12): an ant at rest at an episode's start, whose velocity
+  says nothing of the code, errs by about 0.25 for c near 0 or 1, which at lambda 60 costs ~10
+  per step against an env reward of ~1, and a CPU ant ended those codes' episodes within 5-40
+  steps (results/NOTES.md, session 15; with the clip, session 16, the same run's fan was wider
+  and better ordered). Not the paper's."""
   posterior_logprob_min: float = -10.0
   """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
   confident wrong posterior cannot produce unbounded negative rewards."""

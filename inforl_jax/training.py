@@ -29,8 +29,8 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   config = config.resolved()
   env = envs_mjx.make(config.env)
   prior = make_prior(config.latent, config.latent_dim, config.posterior_logprob_min,
-                     config.center_posterior_reward, config.circular_code,
-                     config.nonnegative_posterior_reward)
+                     centered=config.center_posterior_reward, circular=config.circular_code,
+                     nonnegative=config.nonnegative_posterior_reward)
   tenv = TrainingEnv(env, prior, config.episode_length, full_restart=config.full_restart)
   outside = [i for i in config.posterior_obs_indices if i >= tenv.obs_size]
   if outside:
