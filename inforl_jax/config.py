@@ -58,11 +58,11 @@ class Config:
   """Continuous codes, with `center_posterior_reward`: r_post = max(0, d/12 - ||Q'(s,a) - c||^2),
   so that no step pays less than the env's own reward, however badly Q' reads the code, and a
   badly read code cannot make ending the episode pay. Without it, a step that Q' reads worse
-  than chance costs lambda (error - d/12): an ant at rest at an episode's start, whose velocity
-  says nothing of the code, errs by about 0.25 for c near 0 or 1, which at lambda 60 costs ~10
-  per step against an env reward of ~1, and a CPU ant ended those codes' episodes within 5-40
-  steps (results/NOTES.md, session 15; with the clip, session 16, the same run's fan was wider
-  and better ordered). Not the paper's."""
+  than chance costs lambda (squared error - d/12): an ant at rest at an episode's start, whose
+  velocity says nothing of the code, is guessed near the middle, a squared error of ~0.25 for c
+  near 0 or 1, which at lambda 60 costs ~10 per step against an env reward of ~1, and a CPU ant
+  ended those codes' episodes within 5-40 steps (results/NOTES.md, session 15; with the clip,
+  session 16, the same run's fan was wider and better ordered). Not the paper's."""
   posterior_logprob_min: float = -10.0
   """Categorical codes: log Q'(c|s,a) is clipped below at this before the chance offset, so a
   confident wrong posterior cannot produce unbounded negative rewards."""
