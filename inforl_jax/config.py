@@ -80,6 +80,14 @@ class Config:
   posterior_action: bool = True
   """Whether Q' sees the action, as the paper's Q'(s, a) does; false = Q'(s) on the entries of
   `posterior_obs_indices`."""
+  posterior_monotone: bool = False
+  """Continuous codes: Q' is non-decreasing in each entry it sees (positive weights, tanh), so
+  that a larger code must mean more of it, e.g. a faster walker. The objective alone is
+  symmetric under c -> 1 - c: with a plain Q', whether the speed rises or falls with the code
+  is chance (results/NOTES.md: a walker's fell, Spearman -0.97). A monotone Q' reads a falling
+  speed no better than chance, so only a rising one earns the posterior reward. Meant for Q'
+  on one velocity entry (`posterior_obs_indices`, `--posterior-action false`). Not the
+  paper's."""
   posterior_raw_obs: bool = False
   """Q' reads the raw observation entries instead of the normalized ones, so that
   `posterior_input_noise` is in the entries' own units (m/s for a velocity). Normalized noise
@@ -222,6 +230,9 @@ class Config:
         self.latent == "continuous" and self.center_posterior_reward):
       raise ConfigError("nonnegative_posterior_reward needs a continuous code and "
                         "--center-posterior-reward true (uncentered, r_post <= 0 would be all 0)")
+    if self.posterior_monotone and (self.latent != "continuous" or self.circular_code):
+      raise ConfigError("posterior_monotone needs a continuous, non-circular code (a monotone "
+                        "Q' predicts c itself, not logits or a point on a circle)")
     if self.latent == "categorical" and self.latent_dim < 2:
       raise ConfigError(f"latent_dim (categories K) must be >= 2, got {self.latent_dim}")
     if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):

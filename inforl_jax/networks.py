@@ -35,6 +35,41 @@ class MLP(nn.Module):
     return out.astype(jnp.float32)  # log-probs, ratios and losses in float32 whatever the dtype
 
 
+class _PositiveDense(nn.Module):
+  """Dense layer with weights softplus(sqrt(n) theta) / n > 0 (n = fan_in): a positively weighted
+  mean of its inputs, so that the pre-activations stay O(1) at any width and the layer is
+  increasing. theta ~ N(0, 1/n), the scale of a plain layer's weights, so that an Adam step
+  changes the weights as much, relative to their size, as it changes a plain layer's."""
+  features: int
+  bias_range: float
+  dtype: str = "float32"
+
+  @nn.compact
+  def __call__(self, x: jax.Array) -> jax.Array:
+    n = x.shape[-1]
+    theta = self.param("theta", nn.initializers.normal(n ** -0.5), (n, self.features))
+    b = self.param("bias", nn.initializers.uniform(2 * self.bias_range), (self.features,))
+    w = jax.nn.softplus(theta * n ** 0.5) / n
+    return jnp.dot(x.astype(self.dtype), w.astype(self.dtype)) + (b - self.bias_range).astype(self.dtype)
+
+
+class MonotoneMLP(nn.Module):
+  """An MLP whose output is non-decreasing in every input: positive weights and tanh, which
+  increases. (Swish does not, and ReLU would give only convex functions.) Positive sums of
+  shifted tanh steps approximate any increasing function of one input; the first layer's
+  biases spread those steps over the inputs' range (+-3: a normalized entry, or a velocity in
+  m/s)."""
+  hidden: Sequence[int]
+  out: int
+  dtype: str = "float32"
+
+  @nn.compact
+  def __call__(self, x: jax.Array) -> jax.Array:
+    for i, h in enumerate(self.hidden):
+      x = jnp.tanh(2.0 * _PositiveDense(h, 3.0 if i == 0 else 0.5, self.dtype)(x))
+    return _PositiveDense(self.out, 0.5, self.dtype)(x).astype(jnp.float32) + 0.5
+
+
 @struct.dataclass
 class NetworkParams:
   policy: dict
@@ -47,7 +82,7 @@ class Networks:
 
   policy: MLP
   value: MLP
-  posterior: MLP
+  posterior: MLP | MonotoneMLP
   obs_size: int
   code_size: int
   action_size: int
@@ -87,11 +122,14 @@ class Networks:
 def make_networks(obs_size: int, action_size: int, code_size: int, posterior_size: int,
                   policy_hidden=(256, 256), value_hidden=(256, 256),
                   posterior_hidden=(256, 256), dtype: str = "float32",
-                  posterior_obs_indices=(), posterior_action: bool = True) -> Networks:
+                  posterior_obs_indices=(), posterior_action: bool = True,
+                  posterior_monotone: bool = False) -> Networks:
+  posterior = (MonotoneMLP(tuple(posterior_hidden), posterior_size, dtype=dtype)
+               if posterior_monotone else MLP(tuple(posterior_hidden), posterior_size, dtype=dtype))
   return Networks(
       policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
       value=MLP(tuple(value_hidden), 1, dtype=dtype),
-      posterior=MLP(tuple(posterior_hidden), posterior_size, dtype=dtype),
+      posterior=posterior,
       obs_size=obs_size, code_size=code_size, action_size=action_size,
       posterior_obs_indices=tuple(posterior_obs_indices), posterior_action=posterior_action)
 

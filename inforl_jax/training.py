@@ -39,7 +39,8 @@ def make_learner(config: Config, data_parallel: bool = True) -> Learner:
   networks = make_networks(tenv.obs_size, tenv.action_size, prior.encoded_size,
                            prior.posterior_size, config.policy_hidden, config.value_hidden,
                            config.posterior_hidden, config.network_dtype,
-                           config.posterior_obs_indices, config.posterior_action)
+                           config.posterior_obs_indices, config.posterior_action,
+                           config.posterior_monotone)
   par = (parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)
          if data_parallel else None)
   return Learner(config, tenv, networks, prior, par)

@@ -113,7 +113,12 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
   tar czf "$OUT/full_runs.tar.gz" -C /tmp/full runs; ls -la "$OUT/full_runs.tar.gz"
-  if [ -d /tmp/history ]; then tar czf "$OUT/history.tar.gz" -C /tmp/history runs; ls -la "$OUT/history.tar.gz"; fi
+  # $OUT's files come back only up to 16 MiB each: the history (~1 MB a checkpoint) in 15 MB
+  # parts; here: cat history.tar.gz.part-* | tar xz
+  if [ -d /tmp/history ]; then
+    tar czf /tmp/history.tar.gz -C /tmp/history runs && split -b 15M /tmp/history.tar.gz "$OUT/history.tar.gz.part-"
+    ls -la "$OUT"/history.tar.gz.part-*
+  fi
 }
 for stage in "$@"; do
 case "$stage" in
@@ -162,9 +167,12 @@ case "$stage" in
     # ANT_RAW_WEIGHTS="0 60" ANT_RAW_NOISE=1.0 ANT_RAW_STEPS=32768000 ANT_RAW_EVERY=10)
     # (HUMANOID_WEIGHTS="0 30": fewer points, more steps each, for a call that may be the only one;
     # ANT_RAW_WEIGHTS="0 20" ANT_RAW_SEEDS=0: the ship's lambda = 0 twin in place of seed 1)
-    for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22" \
+    # (session 17: HUMANOID_EXTRA / WALKER_EXTRA="--posterior-monotone true": Q' increasing in the
+    # speed, so that the speed must rise with the code; the walker's fell, Spearman -0.97. Not
+    # for the ant, whose code is a direction)
+    for e in "humanoid_vel humanoid_speed ${HUMANOID_WEIGHTS:-0 10 30} $VEL 22 ${HUMANOID_EXTRA:-}" \
              "ant_vel_noise ant_direction 0 20 --posterior-input-noise 0.5 $VEL 13 14" \
-             "walker_vel walker2d_speed 0 5 20 $VEL 8" \
+             "walker_vel walker2d_speed ${WALKER_WEIGHTS:-0 5 20} $VEL 8 ${WALKER_EXTRA:-}" \
              "ant_raw ant_direction ${ANT_RAW_WEIGHTS:-20} --seeds ${ANT_RAW_SEEDS:-0 1} --total-steps ${ANT_RAW_STEPS:-65536000} --keep-checkpoints 0 --checkpoint-every ${ANT_RAW_EVERY:-40} --posterior-raw-obs true --posterior-input-noise ${ANT_RAW_NOISE:-0.5} $VEL 13 14"; do
       read -r name env weights <<< "$e"
       skipped $name && continue

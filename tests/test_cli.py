@@ -27,6 +27,8 @@ def _run_main(argv, capsys):
     (["--env", "toy_point", "--posterior-obs-indices", "0", "9"], "outside toy_point's observation"),
     (["--env", "toy_point", "--nonnegative-posterior-reward", "true"],
      "needs a continuous code and --center-posterior-reward true"),
+    (["--env", "toy_point", "--latent", "categorical", "--posterior-monotone", "true"],
+     "posterior_monotone needs a continuous, non-circular code"),
 ])
 def test_bad_input_one_line_error_and_nothing_written(argv, msg, capsys, tmp_path):
   rc, out, err = _run_main(argv + ["--out", str(tmp_path)], capsys)

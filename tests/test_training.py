@@ -341,3 +341,41 @@ def test_posterior_raw_obs_trains_q_on_the_raw_observation():
   normalized = toy_config()
   (q_a, r_a), (q_b, r_b) = q_after_learn(normalized, 0.0), q_after_learn(normalized, 3.0)
   assert not _leaves_equal(q_a, q_b) and r_a != r_b
+
+
+def test_monotone_posterior_is_nondecreasing_in_every_input():
+  from inforl_jax.networks import MonotoneMLP
+  net = MonotoneMLP((32, 32), 1)
+  params = net.init(jax.random.PRNGKey(0), jnp.zeros((1, 3)))
+  x = jax.random.normal(jax.random.PRNGKey(1), (50, 3)) * 3.0
+  for i in range(3):
+    up = x.at[:, i].add(jnp.linspace(0.01, 4.0, 50))
+    assert np.all(np.asarray(net.apply(params, up) - net.apply(params, x)) >= 0.0)
+  assert float(jnp.std(net.apply(params, x))) > 0.01  # not a constant
+  with pytest.raises(inforl_jax.ConfigError, match="posterior_monotone needs a continuous"):
+    toy_config(latent="categorical", latent_dim=2, posterior_monotone=True).resolved()
+
+
+def test_monotone_posterior_makes_a_larger_code_push_faster():
+  """Q' on the velocity alone: with a plain Q' the sign of the code-velocity relation is chance
+  (here two of four seeds push slower for larger codes); with a monotone Q' every seed pushes
+  faster, since a falling velocity can be read no better than chance."""
+  cfg = toy_config(env="toy_cost", latent="continuous", latent_dim=1,
+                   center_posterior_reward=True, posterior_obs_indices=(1,),
+                   posterior_action=False, posterior_weight=20.0, num_envs=64, batch_size=64,
+                   num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
+                   total_steps=64 * 4 * 8 * 40, episode_length=50, entropy_cost=1e-3,
+                   learning_rate=1e-3, posterior_learning_rate=1e-3)
+  codes = jnp.linspace(0.05, 0.95, 10)[:, None]
+  rising = {}
+  for mono in (False, True):
+    train = inforl_jax.make_train(cfg.replace(posterior_monotone=mono))
+    ts, _ = jax.jit(jax.vmap(train))(jax.random.split(jax.random.PRNGKey(0), 4))
+    rising[mono] = []
+    for s in range(4):
+      ts_s = jax.tree.map(lambda x, s=s: x[s], ts)
+      act = train.learner.act_fn(ts_s.params, ts_s.obs_stats, deterministic=True)
+      push = np.asarray(act(jax.random.PRNGKey(0), jnp.zeros((10, 2)), codes)[1][:, 0])
+      rising[mono].append(np.corrcoef(codes[:, 0], push)[0, 1])
+  assert min(rising[True]) > 0.9, rising
+  assert min(rising[False]) < -0.5, rising  # the plain Q' left the sign to chance
