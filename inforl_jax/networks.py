@@ -66,7 +66,10 @@ class MonotoneMLP(nn.Module):
   @nn.compact
   def __call__(self, x: jax.Array) -> jax.Array:
     for i, h in enumerate(self.hidden):
+      # a positively weighted mean of tanh outputs is mostly well inside (-1, 1): the factor 2
+      # keeps the next tanh out of its linear range, where the layers would add nothing
       x = jnp.tanh(2.0 * _PositiveDense(h, 3.0 if i == 0 else 0.5, self.dtype)(x))
+    # + 0.5, the mean of U(0, 1): an untrained Q' guesses near the prior mean
     return _PositiveDense(self.out, 0.5, self.dtype)(x).astype(jnp.float32) + 0.5
 
 
