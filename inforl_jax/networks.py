@@ -48,9 +48,11 @@ class _PositiveDense(nn.Module):
   def __call__(self, x: jax.Array) -> jax.Array:
     n = x.shape[-1]
     theta = self.param("theta", nn.initializers.normal(n ** -0.5), (n, self.features))
-    b = self.param("bias", nn.initializers.uniform(2 * self.bias_range), (self.features,))
+    r = self.bias_range
+    b = self.param("bias", lambda key, shape: jax.random.uniform(key, shape) * (2 * r) - r,
+                   (self.features,))
     w = jax.nn.softplus(theta * n ** 0.5) / n
-    return jnp.dot(x.astype(self.dtype), w.astype(self.dtype)) + (b - self.bias_range).astype(self.dtype)
+    return jnp.dot(x.astype(self.dtype), w.astype(self.dtype)) + b.astype(self.dtype)
 
 
 class MonotoneMLP(nn.Module):
@@ -127,12 +129,11 @@ def make_networks(obs_size: int, action_size: int, code_size: int, posterior_siz
                   posterior_hidden=(256, 256), dtype: str = "float32",
                   posterior_obs_indices=(), posterior_action: bool = True,
                   posterior_monotone: bool = False) -> Networks:
-  posterior = (MonotoneMLP(tuple(posterior_hidden), posterior_size, dtype=dtype)
-               if posterior_monotone else MLP(tuple(posterior_hidden), posterior_size, dtype=dtype))
+  posterior_net = MonotoneMLP if posterior_monotone else MLP
   return Networks(
       policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
       value=MLP(tuple(value_hidden), 1, dtype=dtype),
-      posterior=posterior,
+      posterior=posterior_net(tuple(posterior_hidden), posterior_size, dtype=dtype),
       obs_size=obs_size, code_size=code_size, action_size=action_size,
       posterior_obs_indices=tuple(posterior_obs_indices), posterior_action=posterior_action)
 

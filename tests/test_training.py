@@ -27,6 +27,15 @@ def toy_config(**kw):
   return inforl_jax.Config(**base)
 
 
+def toy_cost_config(**kw):
+  """The toy task where every action costs reward, 40 iterations of 64 envs: long enough for
+  the posterior reward to shape the policy."""
+  base = dict(env="toy_cost", num_envs=64, batch_size=64, num_minibatches=4, unroll_length=8,
+              num_updates_per_batch=4, total_steps=64 * 4 * 8 * 40, episode_length=50,
+              entropy_cost=1e-3, learning_rate=1e-3, posterior_learning_rate=1e-3)
+  return toy_config(**{**base, **kw})
+
+
 def _leaves_equal(a, b):
   return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
 
@@ -57,10 +66,7 @@ def test_lambda_zero_is_plain_ppo():
 def test_posterior_reward_makes_the_policy_encode_the_code():
   """Toy task where every action costs reward: plain PPO learns to spend less, InfoRL spends
   reward to make the code recoverable from (s, a)."""
-  cfg = toy_config(env="toy_cost", latent="categorical", latent_dim=2, num_envs=64,
-                   batch_size=64, num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
-                   total_steps=64 * 4 * 8 * 40, episode_length=50, entropy_cost=1e-3,
-                   learning_rate=1e-3, posterior_learning_rate=1e-3)
+  cfg = toy_cost_config(latent="categorical", latent_dim=2)
   out = {}
   for lam in (0.0, 1.0):
     _, m = jax.jit(inforl_jax.make_train(cfg.replace(posterior_weight=lam)))(jax.random.PRNGKey(0))
@@ -76,11 +82,8 @@ def test_posterior_reward_makes_the_policy_encode_the_code():
 
 
 def test_circular_code_trains_and_the_networks_read_its_point_on_the_circle():
-  cfg = toy_config(env="toy_cost", latent="continuous", latent_dim=1, circular_code=True,
-                   center_posterior_reward=True, num_envs=64, batch_size=64, num_minibatches=4,
-                   unroll_length=8, num_updates_per_batch=4, total_steps=64 * 4 * 8 * 40,
-                   episode_length=50, entropy_cost=1e-3, learning_rate=1e-3,
-                   posterior_learning_rate=1e-3)
+  cfg = toy_cost_config(latent="continuous", latent_dim=1, circular_code=True,
+                        center_posterior_reward=True)
   out = {}
   for lam in (0.0, 20.0):
     ts, m = jax.jit(inforl_jax.make_train(cfg.replace(posterior_weight=lam)))(jax.random.PRNGKey(0))
@@ -213,10 +216,8 @@ def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, m
 def test_posterior_input_noise_hides_the_code_from_the_posterior():
   """Noise far larger than (s, a) reaches Q' both when it is trained and when it scores: on the
   task where a noiseless Q' reads the code perfectly (test above), it stays at chance."""
-  cfg = toy_config(env="toy_cost", latent="categorical", latent_dim=2, num_envs=64,
-                   batch_size=64, num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
-                   total_steps=64 * 4 * 8 * 20, episode_length=50, entropy_cost=1e-3,
-                   learning_rate=1e-3, posterior_learning_rate=1e-3, posterior_input_noise=100.0)
+  cfg = toy_cost_config(latent="categorical", latent_dim=2, total_steps=64 * 4 * 8 * 20,
+                        posterior_input_noise=100.0)
   _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
   m = jax.device_get(m)
   assert np.all(np.isfinite(m["posterior_loss"]))
@@ -360,12 +361,9 @@ def test_monotone_posterior_makes_a_larger_code_push_faster():
   """Q' on the velocity alone: with a plain Q' the sign of the code-velocity relation is chance
   (here two of four seeds push slower for larger codes); with a monotone Q' every seed pushes
   faster, since a falling velocity can be read no better than chance."""
-  cfg = toy_config(env="toy_cost", latent="continuous", latent_dim=1,
-                   center_posterior_reward=True, posterior_obs_indices=(1,),
-                   posterior_action=False, posterior_weight=20.0, num_envs=64, batch_size=64,
-                   num_minibatches=4, unroll_length=8, num_updates_per_batch=4,
-                   total_steps=64 * 4 * 8 * 40, episode_length=50, entropy_cost=1e-3,
-                   learning_rate=1e-3, posterior_learning_rate=1e-3)
+  cfg = toy_cost_config(latent="continuous", latent_dim=1, center_posterior_reward=True,
+                        posterior_obs_indices=(1,), posterior_action=False,
+                        posterior_weight=20.0)
   codes = jnp.linspace(0.05, 0.95, 10)[:, None]
   rising = {}
   for mono in (False, True):
