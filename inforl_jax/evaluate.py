@@ -415,7 +415,8 @@ def _title(res: dict, what: str, episodes: str | None = None) -> str:
   mode = "deterministic" if s["deterministic"] else "stochastic"
   episodes = episodes or f"{s['episodes_per_code']} {mode} episodes per code"
   # three short lines: long run names must not push the title past the figure's edge
-  return (f"{r['env']} — {what}\nrun {r['run_name']}\n(λ = {r['posterior_weight']:g}, "
+  name = r["run_name"] + (", code reflected (c → 1 − c)" if r.get("code_reflected") else "")
+  return (f"{r['env']} — {what}\nrun {name}\n(λ = {r['posterior_weight']:g}, "
           f"iteration {r['iteration']}, {episodes})")
 
 
@@ -846,7 +847,7 @@ def evaluate_run(run_dir: str, *, episodes: int | None = None, deterministic: bo
       "run": {"run_dir": os.path.abspath(run_dir), "run_name": os.path.basename(
           os.path.normpath(run_dir)), "env": cfg.env, "posterior_weight": cfg.posterior_weight,
           "iteration": int(ts.iteration), "env_steps": int(ts.iteration) * cfg.steps_per_iteration,
-          "seed": cfg.seed},
+          "seed": cfg.seed, "code_reflected": _code_reflected(run_dir)},
       "latent": {"kind": prior.kind, "dim": prior.dim, "swept_dim": plan.swept_dim,
                  "circular": prior.circular},
       "settings": {"episodes_per_code": episodes, "deterministic": deterministic,
@@ -890,6 +891,15 @@ def evaluate_run(run_dir: str, *, episodes: int | None = None, deterministic: bo
   if not quiet:
     _print_summary(res, out_dir)
   return res
+
+
+def _code_reflected(run_dir: str) -> bool:
+  """Whether `run_dir` was exported with its code reversed (`export --reflect-code`)."""
+  path = os.path.join(run_dir, "run_info.json")
+  if not os.path.exists(path):
+    return False
+  with open(path) as f:
+    return bool(json.load(f).get("code_reflected", False))
 
 
 def _print_summary(res: dict, out_dir: str) -> None:

@@ -3,6 +3,14 @@ and evaluation, and a checkpoint of the trained networks and observation statist
 optimizer state: a third of the size, enough for `inforl_jax.evaluate`, not for `--resume`).
 
     python -m inforl_jax.export runs/ant_direction-sweep/s0-pw3 results/ant_direction
+    python -m inforl_jax.export runs/walker2d_speed-sweep/s0-pw20 results/walker2d_speed --reflect-code
+
+`--reflect-code` exports the same agent with its continuous code read the other way round,
+c -> 1 - c: a larger code then means what a smaller one did. The objective is symmetric under
+that map (a Uniform(0, 1) prior, a squared error), so which way a trained code runs is chance;
+this picks it after training, as the best assignment does for categorical codes. Exact up to
+float rounding: the code columns of the policy's and value's first layers change sign (the
+networks read 2c - 1) and Q''s last layer predicts 1 - c.
 """
 
 from __future__ import annotations
@@ -18,26 +26,73 @@ from inforl_jax.config import ConfigError
 COPIED = ("config.json", "metrics.jsonl", "run_info.json")
 
 
-def export_run(src: str, dst: str, *, with_eval: bool = True, step: int | None = None) -> str:
+def export_run(src: str, dst: str, *, with_eval: bool = True, step: int | None = None,
+               reflect: bool = False) -> str:
   """Writes `dst` (which must not hold a run yet) from run directory `src`'s last checkpoint
   (or that of iteration `step`, whose networks then differ from `src/eval`'s: not copied);
-  returns `dst`."""
+  `reflect`: with the code reversed (`reflect_code`; `src/eval` is not copied either).
+  Returns `dst`."""
   from inforl_jax.training import load
   if not os.path.isfile(os.path.join(src, "config.json")):
     raise ConfigError(f"{src} is not a run directory (no config.json)")
   if os.path.exists(os.path.join(dst, "config.json")):
     raise ConfigError(f"{dst} already holds a run: remove it first")
   learner, ts = load(src, step)  # fails with CheckpointError before anything is written
+  if reflect:
+    ts = reflect_code(learner, ts)
   os.makedirs(dst, exist_ok=True)
   for name in COPIED:
     if os.path.exists(os.path.join(src, name)):
       shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
   if step is not None:
     _cut_at(dst, int(ts.iteration), learner.config.steps_per_iteration)
+  if reflect:
+    _mark_reflected(dst)
   checkpoint.save_params_only(os.path.join(dst, "checkpoints"), ts)
-  if with_eval and step is None and os.path.isdir(os.path.join(src, "eval")):
+  if with_eval and step is None and not reflect and os.path.isdir(os.path.join(src, "eval")):
     shutil.copytree(os.path.join(src, "eval"), os.path.join(dst, "eval"), dirs_exist_ok=True)
   return dst
+
+
+def reflect_code(learner, ts):
+  """`ts` with its continuous code reversed: the returned networks at code c act, value and
+  predict as `ts`'s at 1 - c (Q' predicting 1 - its old prediction). Raises ConfigError for
+  codes without that symmetry in this form (categorical, circular) or a monotone Q' (whose
+  orientation training fixed: reversed, it would decrease)."""
+  import jax.numpy as jnp
+  cfg, prior, nets = learner.config, learner.prior, learner.networks
+  if prior.kind != "continuous" or prior.circular:
+    raise ConfigError("--reflect-code needs a continuous, non-circular code (categorical codes "
+                      "are matched to outcomes by the evaluation's best assignment)")
+  if cfg.posterior_monotone:
+    raise ConfigError("--reflect-code: this run's Q' is monotone, so its code already runs "
+                      "the way training fixed; export it without --reflect-code")
+
+  def first_layer_flipped(p: dict) -> dict:
+    # the networks read [obs, 2c - 1]; 2(1 - c) - 1 = -(2c - 1)
+    layers = dict(p["params"])
+    k = jnp.asarray(layers["Dense_0"]["kernel"])
+    layers["Dense_0"] = {**layers["Dense_0"], "kernel": k.at[nets.obs_size:].multiply(-1.0)}
+    return {**p, "params": layers}
+
+  layers = dict(ts.posterior_params["params"])
+  last = f"Dense_{len(nets.posterior.hidden)}"
+  layers[last] = {"kernel": -jnp.asarray(layers[last]["kernel"]),
+                  "bias": 1.0 - jnp.asarray(layers[last]["bias"])}
+  params = ts.params.replace(policy=first_layer_flipped(ts.params.policy),
+                             value=first_layer_flipped(ts.params.value))
+  return ts.replace(params=params, posterior_params={**ts.posterior_params, "params": layers})
+
+
+def _mark_reflected(dst: str) -> None:
+  path = os.path.join(dst, "run_info.json")
+  info = {}
+  if os.path.exists(path):
+    with open(path) as f:
+      info = json.load(f)
+  info["code_reflected"] = True
+  with open(path, "w") as f:
+    json.dump(info, f, indent=1)
 
 
 def _cut_at(dst: str, iteration: int, steps_per_iteration: int) -> None:
@@ -94,9 +149,12 @@ def main(argv=None) -> int:
   p.add_argument("--step", type=int, default=None,
                  help="export the checkpoint of this iteration, not the last (a run trained "
                       "with --keep-checkpoints 0 keeps them all)")
+  p.add_argument("--reflect-code", action="store_true",
+                 help="export with the continuous code reversed, c -> 1 - c (see above)")
   args = p.parse_args(argv)
   try:
-    export_run(args.src, args.dst, with_eval=not args.no_eval, step=args.step)
+    export_run(args.src, args.dst, with_eval=not args.no_eval, step=args.step,
+               reflect=args.reflect_code)
   except (ConfigError, checkpoint.CheckpointError) as e:
     err(str(e))
     return 2

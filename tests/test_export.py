@@ -10,14 +10,23 @@ import pytest
 import inforl_jax
 from inforl_jax import checkpoint
 from inforl_jax.config import ConfigError
-from inforl_jax.export import export_run
+from inforl_jax.evaluate import _code_reflected
+from inforl_jax.export import export_run, reflect_code
+from inforl_jax.training import make_learner
 
 from test_training import toy_config
 
 
-def test_export_keeps_the_networks_and_refuses_resume(tmp_path):
-  src = inforl_jax.train(toy_config(out=str(tmp_path), run_name="src"), quiet=True,
-                         evaluate=False)["run_dir"]
+@pytest.fixture(scope="module")
+def toy_run(tmp_path_factory):
+  """A trained toy run (continuous code), shared by the tests that only read it."""
+  out = tmp_path_factory.mktemp("toy")
+  return inforl_jax.train(toy_config(out=str(out), run_name="src"), quiet=True,
+                          evaluate=False)["run_dir"]
+
+
+def test_export_keeps_the_networks_and_refuses_resume(toy_run, tmp_path):
+  src = toy_run
   dst = export_run(src, str(tmp_path / "dst"))
   _, full = inforl_jax.load(src)
   _, lean = inforl_jax.load(dst)
@@ -66,3 +75,39 @@ def test_keep_checkpoints_zero_keeps_every_step_and_export_picks_one(tmp_path):
   assert not (tmp_path / "at8").exists()  # nothing written for a step that is not there
   with pytest.raises(inforl_jax.ConfigError, match="keep_checkpoints"):
     toy_config(keep_checkpoints=-1).resolved()
+
+
+def test_reflect_code_reverses_the_code_and_nothing_else(toy_run, tmp_path):
+  dst = export_run(toy_run, str(tmp_path / "reflected"), reflect=True)
+  learner, ts = inforl_jax.load(toy_run)
+  _, ref = inforl_jax.load(dst)
+  nets, prior = learner.networks, learner.prior
+  k_obs, k_act, k_code = jax.random.split(jax.random.PRNGKey(0), 3)
+  obs = jax.random.normal(k_obs, (32, nets.obs_size))
+  act = jax.random.normal(k_act, (32, nets.action_size))
+  code = jax.random.uniform(k_code, (32, prior.size), minval=-0.25, maxval=1.25)
+  # the reflected agent at c is the trained one at 1 - c
+  for a, b in zip(nets.policy_dist(ts.params, obs, prior.encode(code)),
+                  nets.policy_dist(ref.params, obs, prior.encode(1.0 - code)), strict=True):
+    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+  np.testing.assert_allclose(nets.value_fn(ts.params, obs, prior.encode(code)),
+                             nets.value_fn(ref.params, obs, prior.encode(1.0 - code)),
+                             rtol=1e-5, atol=1e-5)
+  np.testing.assert_allclose(nets.posterior_fn(ref.posterior_params, obs, act),
+                             1.0 - nets.posterior_fn(ts.posterior_params, obs, act), atol=1e-5)
+  # ... and not the same agent (the code matters to an untrained-but-random policy)
+  loc_same_code = nets.policy_dist(ref.params, obs, prior.encode(code))[0]
+  assert not np.allclose(loc_same_code, nets.policy_dist(ts.params, obs, prior.encode(code))[0])
+  assert _code_reflected(dst) and not _code_reflected(toy_run)
+  assert not (tmp_path / "reflected" / "eval").exists()  # src's evaluation is of other networks
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(latent="categorical", latent_dim=3), "continuous, non-circular"),
+    (dict(circular_code=True), "continuous, non-circular"),
+    (dict(posterior_monotone=True, posterior_action=False), "monotone"),
+])
+def test_reflect_code_refuses_codes_it_cannot_reverse(kw, match):
+  learner = make_learner(toy_config(**kw), data_parallel=False)
+  with pytest.raises(ConfigError, match=match):
+    reflect_code(learner, None)
