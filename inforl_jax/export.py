@@ -90,7 +90,7 @@ def _mark_reflected(dst: str) -> None:
   if os.path.exists(path):
     with open(path) as f:
       info = json.load(f)
-  info["code_reflected"] = True
+  info["code_reflected"] = not info.get("code_reflected", False)  # reflected twice: as trained
   with open(path, "w") as f:
     json.dump(info, f, indent=1)
 

@@ -100,6 +100,11 @@ def test_reflect_code_reverses_the_code_and_nothing_else(toy_run, tmp_path):
   assert not np.allclose(loc_same_code, nets.policy_dist(ts.params, obs, prior.encode(code))[0])
   assert _code_reflected(dst) and not _code_reflected(toy_run)
   assert not (tmp_path / "reflected" / "eval").exists()  # src's evaluation is of other networks
+  twice = export_run(dst, str(tmp_path / "twice"), reflect=True)
+  _, back = inforl_jax.load(twice)
+  np.testing.assert_allclose(nets.policy_dist(back.params, obs, prior.encode(code))[0],
+                             nets.policy_dist(ts.params, obs, prior.encode(code))[0], atol=1e-6)
+  assert not _code_reflected(twice)
 
 
 @pytest.mark.parametrize("kw, match", [
