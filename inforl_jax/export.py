@@ -150,7 +150,8 @@ def main(argv=None) -> int:
                  help="export the checkpoint of this iteration, not the last (a run trained "
                       "with --keep-checkpoints 0 keeps them all)")
   p.add_argument("--reflect-code", action="store_true",
-                 help="export with the continuous code reversed, c -> 1 - c (see above)")
+                 help="export with the continuous code read the other way round, c -> 1 - c (exact; "
+                      "the objective is symmetric under it, so the trained direction is chance)")
   args = p.parse_args(argv)
   try:
     export_run(args.src, args.dst, with_eval=not args.no_eval, step=args.step,
