@@ -89,6 +89,7 @@ import numpy as np
 
 from inforl_jax import eval_metrics as em
 from inforl_jax.envs import physics_finite
+from inforl_jax.export import code_reflected
 from inforl_jax.normalization import normalize
 from inforl_jax.update import Learner, TrainState
 
@@ -847,7 +848,7 @@ def evaluate_run(run_dir: str, *, episodes: int | None = None, deterministic: bo
       "run": {"run_dir": os.path.abspath(run_dir), "run_name": os.path.basename(
           os.path.normpath(run_dir)), "env": cfg.env, "posterior_weight": cfg.posterior_weight,
           "iteration": int(ts.iteration), "env_steps": int(ts.iteration) * cfg.steps_per_iteration,
-          "seed": cfg.seed, "code_reflected": _code_reflected(run_dir)},
+          "seed": cfg.seed, "code_reflected": code_reflected(run_dir)},
       "latent": {"kind": prior.kind, "dim": prior.dim, "swept_dim": plan.swept_dim,
                  "circular": prior.circular},
       "settings": {"episodes_per_code": episodes, "deterministic": deterministic,
@@ -891,15 +892,6 @@ def evaluate_run(run_dir: str, *, episodes: int | None = None, deterministic: bo
   if not quiet:
     _print_summary(res, out_dir)
   return res
-
-
-def _code_reflected(run_dir: str) -> bool:
-  """Whether `run_dir` was exported with its code reversed (`export --reflect-code`)."""
-  path = os.path.join(run_dir, "run_info.json")
-  if not os.path.exists(path):
-    return False
-  with open(path) as f:
-    return bool(json.load(f).get("code_reflected", False))
 
 
 def _print_summary(res: dict, out_dir: str) -> None:

@@ -84,14 +84,23 @@ def reflect_code(learner, ts):
   return ts.replace(params=params, posterior_params={**ts.posterior_params, "params": layers})
 
 
+def _run_info(run_dir: str) -> dict:
+  path = os.path.join(run_dir, "run_info.json")
+  if not os.path.exists(path):
+    return {}
+  with open(path) as f:
+    return json.load(f)
+
+
+def code_reflected(run_dir: str) -> bool:
+  """Whether `run_dir` was exported with its code reversed (`--reflect-code`)."""
+  return bool(_run_info(run_dir).get("code_reflected", False))
+
+
 def _mark_reflected(dst: str) -> None:
-  path = os.path.join(dst, "run_info.json")
-  info = {}
-  if os.path.exists(path):
-    with open(path) as f:
-      info = json.load(f)
+  info = _run_info(dst)
   info["code_reflected"] = not info.get("code_reflected", False)  # reflected twice: as trained
-  with open(path, "w") as f:
+  with open(os.path.join(dst, "run_info.json"), "w") as f:
     json.dump(info, f, indent=1)
 
 

@@ -99,7 +99,8 @@ def main(argv=None) -> int:
     sessions = [{}]
     if os.path.exists(os.path.join(d, "run_info.json")):
       with open(os.path.join(d, "run_info.json")) as f:
-        sessions = json.load(f)["sessions"]
+        # (an export reflected from a run without run_info holds only `code_reflected`)
+        sessions = json.load(f).get("sessions") or [{}]
     info = sessions[-1]
     row = {"env": config["env"], "point": os.path.relpath(d, os.path.dirname(os.path.dirname(d))),
            "posterior_weight": config["posterior_weight"], "seed": config["seed"],

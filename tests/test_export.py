@@ -10,8 +10,7 @@ import pytest
 import inforl_jax
 from inforl_jax import checkpoint
 from inforl_jax.config import ConfigError
-from inforl_jax.evaluate import _code_reflected
-from inforl_jax.export import export_run, reflect_code
+from inforl_jax.export import code_reflected, export_run, reflect_code
 from inforl_jax.training import make_learner
 
 from test_training import toy_config
@@ -98,13 +97,13 @@ def test_reflect_code_reverses_the_code_and_nothing_else(toy_run, tmp_path):
   # ... and not the same agent (the code matters to an untrained-but-random policy)
   loc_same_code = nets.policy_dist(ref.params, obs, prior.encode(code))[0]
   assert not np.allclose(loc_same_code, nets.policy_dist(ts.params, obs, prior.encode(code))[0])
-  assert _code_reflected(dst) and not _code_reflected(toy_run)
+  assert code_reflected(dst) and not code_reflected(toy_run)
   assert not (tmp_path / "reflected" / "eval").exists()  # src's evaluation is of other networks
   twice = export_run(dst, str(tmp_path / "twice"), reflect=True)
   _, back = inforl_jax.load(twice)
   np.testing.assert_allclose(nets.policy_dist(back.params, obs, prior.encode(code))[0],
                              nets.policy_dist(ts.params, obs, prior.encode(code))[0], atol=1e-6)
-  assert not _code_reflected(twice)
+  assert not code_reflected(twice)
 
 
 @pytest.mark.parametrize("kw, match", [
