@@ -164,6 +164,14 @@ class Config:
   same arithmetic: bfloat16 keeps 8 bits of mantissa."""
 
   # --- run --------------------------------------------------------------------------------
+  init_from: str = ""
+  """Run directory (a training run's, or an exported `results/<env>`) whose policy, value and
+  observation statistics this run starts from: a warm start, e.g. to teach a policy that
+  already walks to use its code with a new Q' or lambda. Q', both optimizers, the iteration
+  count and the env batch start fresh, so `total_steps` counts this run's steps only (the
+  source's are in its own run_info.json). The source must have the same env, code
+  (latent, latent_dim, circular_code), policy and value sizes and observation normalization.
+  Empty = from scratch (the paper)."""
   seed: int = 0
   """PRNG seed; the same seed gives the same run on the same device."""
   log_every: int = 10

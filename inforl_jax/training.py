@@ -50,6 +50,9 @@ def make_train(config: Config):
   """Returns `train(key, hyper=None) -> (TrainState, metrics)`, pure: all iterations in one
   `lax.scan`, metrics stacked `[num_iterations]`. Jit it, or vmap it over keys and over a
   batched `Hyper` (lambda, learning rates, entropy cost are traced) for sweeps."""
+  if config.init_from:
+    raise ConfigError("init_from (a warm start) is read by the host-level train(config), "
+                      "not by make_train or sweeps: drop it, or train the point with train.py")
   learner = make_learner(config)
   n = learner.config.num_iterations
 
@@ -119,9 +122,10 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     run_dir = _new_run_dir(config)
   select_device(config.device)
 
-  # Everything that can fail on bad input has run; only now touch the disk.
   learner = make_learner(config)
   config = learner.config
+  warm = warm_start(config) if resume is None and config.init_from else None
+  # Everything that can fail on bad input has run; only now touch the disk.
   if resume is None:
     write_config(run_dir, config)
 
@@ -131,6 +135,13 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
       jax.eval_shape(learner.init, key_init))
   t_compile = time.time()
   ts = jax.jit(learner.init, **({} if par is None else {"out_shardings": shardings}))(key_init)
+  if warm is not None:
+    place = (lambda x: x) if par is None else (lambda x: jax.device_put(x, par.replicated))
+    ts = ts.replace(params=jax.tree.map(place, warm.params),
+                    obs_stats=jax.tree.map(place, warm.obs_stats))
+    if not quiet:
+      print(f"warm start: policy, value and observation statistics of {config.init_from} "
+            f"(iteration {int(warm.iteration)}); Q' and the optimizers start fresh", flush=True)
   if resume is not None:
     ts = checkpoint.restore(os.path.join(run_dir, "checkpoints"), ts,
                             sharding=None if par is None else par.replicated)
@@ -159,6 +170,33 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
     summary["evaluation"] = evaluate_run(run_dir, learner=learner, ts=ts, quiet=quiet,
                                          episodes=config.eval_episodes or None)
   return summary
+
+
+_WARM_START_MATCH = ("env", "latent", "latent_dim", "circular_code", "policy_hidden",
+                     "value_hidden", "normalize_observations")
+"""Config fields a warm start's source must share: they fix the shapes and meaning of the
+policy's and value's inputs and parameters."""
+
+
+def warm_start(config: Config) -> TrainState:
+  """The state of `config.init_from`'s last checkpoint (abstract env batch; its `params`,
+  `obs_stats` and `iteration` are what a warm start uses), after checking that its config
+  matches on `_WARM_START_MATCH`. Raises a ConfigError or CheckpointError; writes nothing."""
+  src = config.init_from
+  cfg_path = os.path.join(src, "config.json")
+  if not os.path.isfile(cfg_path):
+    raise ConfigError(f"--init-from {src}: no config.json there, so not a run directory")
+  if checkpoint.latest_step(os.path.join(src, "checkpoints")) is None:
+    raise checkpoint.CheckpointError(f"--init-from {src}: no checkpoint in {src}/checkpoints "
+                                     "to start from")
+  with open(cfg_path) as f:
+    source = config_from_json(json.load(f)).resolved()
+  for name in _WARM_START_MATCH:
+    if getattr(source, name) != getattr(config, name):
+      raise ConfigError(f"--init-from {src}: its {name} is {getattr(source, name)!r}, this "
+                        f"run's is {getattr(config, name)!r}; they must match (set --"
+                        f"{name.replace('_', '-')} to the source's)")
+  return load(src)[1]
 
 
 def resumable(run_dir: str, *, num_devices: int | None = None,

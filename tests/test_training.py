@@ -139,6 +139,31 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
     inforl_jax.train(cfg, quiet=True)
 
 
+def test_warm_start_takes_policy_value_and_stats_and_starts_q_fresh(tmp_path):
+  src = toy_config(out=str(tmp_path), run_name="src", total_steps=16 * 2 * 4, eval_episodes=-1)
+  inforl_jax.train(src, quiet=True)
+  _, ts_src = inforl_jax.load(str(tmp_path / "src"))
+  # A step size of 1e-30 leaves float32 weights exactly as they start, so the warm run's policy
+  # and value must still be the source's after its iteration; Q' trains at its own rate.
+  warm = src.replace(run_name="warm", init_from=str(tmp_path / "src"), posterior_weight=3.0,
+                     learning_rate=1e-30, seed=1)
+  inforl_jax.train(warm, quiet=True)
+  _, ts = inforl_jax.load(str(tmp_path / "warm"))
+  assert _leaves_equal(ts.params, ts_src.params)
+  assert int(ts.iteration) == 1
+  assert float(ts.obs_stats.count) > float(ts_src.obs_stats.count)
+  assert not _leaves_equal(ts.posterior_params, ts_src.posterior_params)
+  assert json.loads((tmp_path / "warm" / "config.json").read_text())["init_from"] == str(tmp_path / "src")
+
+  with pytest.raises(inforl_jax.ConfigError, match="its policy_hidden is"):
+    inforl_jax.train(warm.replace(run_name="bad", policy_hidden=(16, 16)), quiet=True)
+  with pytest.raises(inforl_jax.ConfigError, match="no config.json"):
+    inforl_jax.train(warm.replace(run_name="bad", init_from=str(tmp_path / "nowhere")), quiet=True)
+  assert not (tmp_path / "bad").exists()  # refused before anything was written
+  with pytest.raises(inforl_jax.ConfigError, match="not by make_train"):
+    inforl_jax.make_train(warm)
+
+
 def test_corrupt_checkpoint_gives_clear_error(tmp_path):
   cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4, eval_episodes=-1)
   inforl_jax.train(cfg, quiet=True)
