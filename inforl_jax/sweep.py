@@ -43,6 +43,7 @@ from inforl_jax.training import (
   resumable,
   run_keys,
   select_device,
+  warm_start,
   write_config,
 )
 from inforl_jax.update import Hyper, Learner
@@ -232,6 +233,7 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
           f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s", flush=True)
 
+  warm = warm_start(base) if resumed_at is None and base.init_from else None
   if resumed_at is None:
     for i, p in enumerate(points):
       write_config(run_dirs[i], p)
@@ -244,6 +246,10 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     hyper = _stack([Hyper.from_config(points[i]) for i in padded])
     t0 = time.time()
     ts = init_fn(key_init) if resumed_at is None else restored(padded, shardings)
+    if warm is not None:  # every point starts from the same source networks and statistics
+      ts = ts.replace(**{f: _broadcast(getattr(warm, f), g, None if shardings is None
+                                       else getattr(shardings, f))
+                         for f in ("params", "obs_stats")})
 
     def progress(last, total_steps, dt, idx=idx, gi=gi):
       if quiet:
@@ -280,6 +286,12 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
   if parallel.is_main_process():
     write_table(sweep_dir, rows, varying)
   return rows
+
+
+def _broadcast(tree, g: int, sharding):
+  """`tree` repeated along a new leading axis of `g` points (placed with `sharding`)."""
+  tree = jax.tree.map(lambda x: jnp.broadcast_to(x, (g, *x.shape)), tree)
+  return tree if sharding is None else jax.device_put(tree, sharding)
 
 
 def _stack(hypers: list[Hyper]) -> Hyper:

@@ -51,8 +51,8 @@ def make_train(config: Config):
   `lax.scan`, metrics stacked `[num_iterations]`. Jit it, or vmap it over keys and over a
   batched `Hyper` (lambda, learning rates, entropy cost are traced) for sweeps."""
   if config.init_from:
-    raise ConfigError("init_from (a warm start) is read by the host-level train(config), "
-                      "not by make_train or sweeps: drop it, or train the point with train.py")
+    raise ConfigError("init_from (a warm start) is read by the host-level train(config) and "
+                      "by sweeps, not by make_train: drop it, or train with train.py")
   learner = make_learner(config)
   n = learner.config.num_iterations
 

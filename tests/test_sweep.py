@@ -145,3 +145,21 @@ def test_resumed_sweep_equals_its_points_resumed_one_by_one(grid, tmp_path, caps
   assert "only --total-steps may change (got --num-envs)" in capsys.readouterr().err
   assert main(["--resume", str(tmp_path / "missing")]) == 2
   assert "no such directory" in capsys.readouterr().err
+
+
+def test_warm_started_sweep_point_equals_the_warm_started_run(tmp_path):
+  src = toy_config(out=str(tmp_path), run_name="src", total_steps=16 * 2 * 4, eval_episodes=-1)
+  inforl_jax.train(src, quiet=True)
+  warm = toy_config(out=str(tmp_path), init_from=str(tmp_path / "src"), eval_episodes=-1)
+  rows = inforl_jax.sweep(warm, seeds=[0], posterior_weight=[0.0, 2.0], out=str(tmp_path),
+                          name="w", quiet=True)
+  sep = inforl_jax.train(warm.replace(posterior_weight=2.0, run_name="sep"), quiet=True)
+  _, ts_sweep = inforl_jax.load(rows[1]["run_dir"])
+  _, ts_sep = inforl_jax.load(sep["run_dir"])
+  assert _close(ts_sweep.params, ts_sep.params)
+  assert _close(ts_sweep.obs_stats, ts_sep.obs_stats)
+  _, ts_src = inforl_jax.load(str(tmp_path / "src"))
+  # the source's statistics carried on (a fresh start would have counted this run's only)
+  assert float(ts_sweep.obs_stats.count) > float(ts_src.obs_stats.count)
+  assert np.isclose(float(ts_sweep.obs_stats.count),
+                    float(ts_src.obs_stats.count) * 4, rtol=0.01)
