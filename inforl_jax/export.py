@@ -23,7 +23,7 @@ import sys
 from inforl_jax import checkpoint
 from inforl_jax.config import ConfigError
 
-COPIED = ("config.json", "metrics.jsonl", "run_info.json")
+COPIED = ("config.json", "metrics.jsonl", "run_info.json", "warm_start.json")
 
 
 def export_run(src: str, dst: str, *, with_eval: bool = True, step: int | None = None,

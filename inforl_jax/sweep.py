@@ -45,6 +45,7 @@ from inforl_jax.training import (
   select_device,
   warm_start,
   write_config,
+  write_warm_start,
 )
 from inforl_jax.update import Hyper, Learner
 
@@ -233,10 +234,12 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
           f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s", flush=True)
 
-  warm = warm_start(base) if resumed_at is None and base.init_from else None
+  source, warm = (warm_start(base) if resumed_at is None and base.init_from else (None, None))
   if resumed_at is None:
     for i, p in enumerate(points):
       write_config(run_dirs[i], p)
+      if warm is not None:
+        write_warm_start(run_dirs[i], base.init_from, source, warm)
   rows: list[dict] = []
   for gi, idx in enumerate(groups):
     padded = idx + [idx[-1]] * (g - len(idx))

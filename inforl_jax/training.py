@@ -124,10 +124,12 @@ def train(config: Config | None = None, *, resume: str | None = None, quiet: boo
 
   learner = make_learner(config)
   config = learner.config
-  warm = warm_start(config) if resume is None and config.init_from else None
+  source, warm = warm_start(config) if resume is None and config.init_from else (None, None)
   # Everything that can fail on bad input has run; only now touch the disk.
   if resume is None:
     write_config(run_dir, config)
+  if warm is not None:
+    write_warm_start(run_dir, config.init_from, source, warm)
 
   key_init, key_loop, key_env = run_keys(config.seed)
   par = learner.parallel
@@ -178,10 +180,11 @@ _WARM_START_MATCH = ("env", "latent", "latent_dim", "circular_code", "policy_hid
 policy's and value's inputs and parameters."""
 
 
-def warm_start(config: Config) -> TrainState:
-  """The state of `config.init_from`'s last checkpoint (abstract env batch; its `params`,
-  `obs_stats` and `iteration` are what a warm start uses), after checking that its config
-  matches on `_WARM_START_MATCH`. Raises a ConfigError or CheckpointError; writes nothing."""
+def warm_start(config: Config) -> tuple[Config, TrainState]:
+  """The config of `config.init_from` and the state of its last checkpoint (abstract env
+  batch; its `params`, `obs_stats` and `iteration` are what a warm start uses), after checking
+  that the configs match on `_WARM_START_MATCH`. Raises a ConfigError or CheckpointError;
+  writes nothing."""
   src = config.init_from
   cfg_path = os.path.join(src, "config.json")
   if not os.path.isfile(cfg_path):
@@ -196,7 +199,28 @@ def warm_start(config: Config) -> TrainState:
       raise ConfigError(f"--init-from {src}: its {name} is {getattr(source, name)!r}, this "
                         f"run's is {getattr(config, name)!r}; they must match (set --"
                         f"{name.replace('_', '-')} to the source's)")
-  return load(src)[1]
+  return source, load(src)[1]
+
+
+WARM_START_FILE = "warm_start.json"
+
+
+def write_warm_start(run_dir: str, src: str, source: Config, ts: TrainState) -> None:
+  """`warm_start.json`: what a warm-started run started from, kept with the run (and its
+  exports) so that its whole training is on record even if the source directory moves: the
+  source's path, iteration and env steps, its run_info sessions (device, wall time) and the
+  config fields in which it differs from this run."""
+  info = {}
+  if os.path.exists(os.path.join(src, "run_info.json")):
+    with open(os.path.join(src, "run_info.json")) as f:
+      info = json.load(f)
+  iteration = int(ts.iteration)
+  record = {"init_from": src, "iteration": iteration,
+            "env_steps": iteration * source.steps_per_iteration, **info,
+            "config": config_to_json(source)}
+  os.makedirs(run_dir, exist_ok=True)
+  with open(os.path.join(run_dir, WARM_START_FILE), "w") as f:
+    json.dump(record, f, indent=1)
 
 
 def resumable(run_dir: str, *, num_devices: int | None = None,

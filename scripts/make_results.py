@@ -109,7 +109,7 @@ def main(argv=None) -> int:
            "train_wall_s": (sum(x["wall_s_with_compile"] for x in sessions)
                             if all("wall_s_with_compile" in x for x in sessions) else None),
            "runs_trained_together": info.get("runs_trained_together"), "dir": d,
-           **score(ev, config)}
+           **_warm_start(d), **score(ev, config)}
     table.append(row)
     print(json.dumps({k: v for k, v in row.items() if k not in ("dir",)}), flush=True)
 
@@ -146,6 +146,19 @@ def main(argv=None) -> int:
               f, indent=1)
   print(f"wrote {args.results}/summary.json; chosen: {chosen}")
   return 0
+
+
+def _warm_start(d: str) -> dict:
+  """A warm-started point's source: its steps and device, which its own budget leaves out."""
+  path = os.path.join(d, "warm_start.json")
+  if not os.path.exists(path):
+    return {}
+  with open(path) as f:
+    w = json.load(f)
+  sessions = w.get("sessions") or [{}]
+  return {"warm_start": {"init_from": w["init_from"], "env_steps": w["env_steps"],
+                         "device": sessions[-1].get("device"),
+                         "posterior_weight": w["config"]["posterior_weight"]}}
 
 
 def _export(src: str, dst: str) -> None:

@@ -154,6 +154,9 @@ def test_warm_start_takes_policy_value_and_stats_and_starts_q_fresh(tmp_path):
   assert float(ts.obs_stats.count) > float(ts_src.obs_stats.count)
   assert not _leaves_equal(ts.posterior_params, ts_src.posterior_params)
   assert json.loads((tmp_path / "warm" / "config.json").read_text())["init_from"] == str(tmp_path / "src")
+  record = json.loads((tmp_path / "warm" / "warm_start.json").read_text())
+  assert (record["iteration"], record["env_steps"]) == (1, src.steps_per_iteration)
+  assert record["sessions"][0]["backend"] == "cpu" and record["config"]["posterior_weight"] == 1.0
 
   with pytest.raises(inforl_jax.ConfigError, match="its policy_hidden is"):
     inforl_jax.train(warm.replace(run_name="bad", policy_hidden=(16, 16)), quiet=True)
