@@ -156,7 +156,7 @@ def _warm_start(d: str) -> dict:
   with open(path) as f:
     w = json.load(f)
   sessions = w.get("sessions") or [{}]
-  return {"warm_start": {"init_from": w["init_from"], "env_steps": w["env_steps"],
+  return {"warm_start": {"init_from": w.get("moved_to", w["init_from"]), "env_steps": w["env_steps"],
                          "device": sessions[-1].get("device"),
                          "posterior_weight": w["config"]["posterior_weight"]}}
 
