@@ -169,7 +169,7 @@ class Config:
   observation statistics this run starts from: a warm start, e.g. to teach a policy that
   already walks to use its code with a new Q' or lambda. Q', both optimizers, the iteration
   count and the env batch start fresh, so `total_steps` counts this run's steps only (the
-  source's are in its own run_info.json). The source must have the same env, code
+  source's steps, device and config are copied into this run's warm_start.json). The source must have the same env, code
   (latent, latent_dim, circular_code), policy and value sizes and observation normalization.
   Empty = from scratch (the paper)."""
   seed: int = 0

@@ -208,8 +208,8 @@ WARM_START_FILE = "warm_start.json"
 def write_warm_start(run_dir: str, src: str, source: Config, ts: TrainState) -> None:
   """`warm_start.json`: what a warm-started run started from, kept with the run (and its
   exports) so that its whole training is on record even if the source directory moves: the
-  source's path, iteration and env steps, its run_info sessions (device, wall time) and the
-  config fields in which it differs from this run."""
+  source's path, iteration and env steps, its run_info sessions (device, wall time) and its
+  whole config."""
   info = {}
   if os.path.exists(os.path.join(src, "run_info.json")):
     with open(os.path.join(src, "run_info.json")) as f:
