@@ -84,21 +84,15 @@ def reflect_code(learner, ts):
   return ts.replace(params=params, posterior_params={**ts.posterior_params, "params": layers})
 
 
-def _run_info(run_dir: str) -> dict:
-  path = os.path.join(run_dir, "run_info.json")
-  if not os.path.exists(path):
-    return {}
-  with open(path) as f:
-    return json.load(f)
-
-
 def code_reflected(run_dir: str) -> bool:
   """Whether `run_dir` was exported with its code reversed (`--reflect-code`)."""
-  return bool(_run_info(run_dir).get("code_reflected", False))
+  from inforl_jax.training import read_run_info
+  return bool(read_run_info(run_dir).get("code_reflected", False))
 
 
 def _mark_reflected(dst: str) -> None:
-  info = _run_info(dst)
+  from inforl_jax.training import read_run_info
+  info = read_run_info(dst)
   info["code_reflected"] = not info.get("code_reflected", False)  # reflected twice: as trained
   with open(os.path.join(dst, "run_info.json"), "w") as f:
     json.dump(info, f, indent=1)

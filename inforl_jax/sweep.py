@@ -181,6 +181,8 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
   """Trains `points` (configs of `base`'s shape) in groups that fit, from fresh initial states or
   (`resumed_at`: the iteration) from each point's checkpoint; writes the sweep table."""
   learner = make_learner(base)
+  # A bad source fails here, before the group is compiled.
+  source, warm = (warm_start(base) if resumed_at is None and base.init_from else (None, None))
   par = learner.parallel
   chunk = chunk_iterations(base)
 
@@ -234,7 +236,6 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
           f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s", flush=True)
 
-  source, warm = (warm_start(base) if resumed_at is None and base.init_from else (None, None))
   if resumed_at is None:
     for i, p in enumerate(points):
       write_config(run_dirs[i], p)

@@ -210,13 +210,9 @@ def write_warm_start(run_dir: str, src: str, source: Config, ts: TrainState) -> 
   exports) so that its whole training is on record even if the source directory moves: the
   source's path, iteration and env steps, its run_info sessions (device, wall time) and its
   whole config."""
-  info = {}
-  if os.path.exists(os.path.join(src, "run_info.json")):
-    with open(os.path.join(src, "run_info.json")) as f:
-      info = json.load(f)
   iteration = int(ts.iteration)
   record = {"init_from": src, "iteration": iteration,
-            "env_steps": iteration * source.steps_per_iteration, **info,
+            "env_steps": iteration * source.steps_per_iteration, **read_run_info(src),
             "config": config_to_json(source)}
   os.makedirs(run_dir, exist_ok=True)
   with open(os.path.join(run_dir, WARM_START_FILE), "w") as f:
@@ -377,13 +373,19 @@ class _SigtermStop:
       self._previous = None
 
 
+def read_run_info(run_dir: str) -> dict:
+  """`run_dir`'s `run_info.json` ({} if it has none)."""
+  path = os.path.join(run_dir, "run_info.json")
+  if not os.path.exists(path):
+    return {}
+  with open(path) as f:
+    return json.load(f)
+
+
 def write_run_info(run_dir: str, info: dict) -> None:
   """`run_info.json`: where and how long the training ran (appended to across resumes)."""
   path = os.path.join(run_dir, "run_info.json")
-  history = []
-  if os.path.exists(path):
-    with open(path) as f:
-      history = json.load(f).get("sessions", [])
+  history = read_run_info(run_dir).get("sessions", [])
   history.append({"device": jax.devices()[0].device_kind, "backend": jax.default_backend(),
                   "devices": jax.device_count(), "jax": jax.__version__,
                   "finished": time.strftime("%Y-%m-%d %H:%M:%S"), **info})

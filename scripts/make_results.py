@@ -25,6 +25,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from inforl_jax.evaluate import evaluate_run  # noqa: E402
 from inforl_jax.export import export_run  # noqa: E402
+from inforl_jax.training import read_run_info  # noqa: E402
 
 
 def score(ev: dict, config: dict) -> dict:
@@ -96,11 +97,8 @@ def main(argv=None) -> int:
       evaluate_run(d, episodes=args.episodes, quiet=True)
     with open(ev_path) as f:
       ev = json.load(f)
-    sessions = [{}]
-    if os.path.exists(os.path.join(d, "run_info.json")):
-      with open(os.path.join(d, "run_info.json")) as f:
-        # (an export reflected from a run without run_info holds only `code_reflected`)
-        sessions = json.load(f).get("sessions") or [{}]
+    # (an export reflected from a run without run_info holds only `code_reflected`)
+    sessions = read_run_info(d).get("sessions") or [{}]
     info = sessions[-1]
     row = {"env": config["env"], "point": os.path.relpath(d, os.path.dirname(os.path.dirname(d))),
            "posterior_weight": config["posterior_weight"], "seed": config["seed"],
