@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU runs behind results/ and benchmarks/results/, batched for a 10-minute device call.
 # Usage (repo root, wheels installed, $OUT set): bash scripts/gpu_results.sh STAGE...
-# (C1 C2 C3 C4 B U P R S E)
+# (C1 C2 C3 C4 G B U P R S E)
 # Trainings of one stage run as parallel processes sharing the GPU, so that their (CPU-bound)
 # compilations overlap; benchmarks run afterwards, alone, so their timings are not shared.
 set -u
@@ -12,6 +12,17 @@ LOGS=/tmp/logs; mkdir -p $LOGS
 trap 'for f in $LOGS/*.log; do echo "=== $f"; cat "$f"; done > "$OUT/logs.txt"' EXIT
 skipped() {  # name: listed in $SKIP (e.g. SKIP="humanoid fetch4" for a shorter call)
   case " ${SKIP:-} " in *" $1 "*) return 0 ;; esac; return 1
+}
+put() {  # name tar-args...: a tarball into $OUT, in 15 MB parts where it is larger (each file
+        # of $OUT comes back only up to 16 MiB; here: cat NAME.part-* | tar xz)
+  local name=$1; shift
+  tar czf "/tmp/$name" "$@" || return
+  if [ "$(stat -c %s "/tmp/$name")" -gt 15000000 ]; then
+    split -b 15M "/tmp/$name" "$OUT/$name.part-"
+  else
+    cp "/tmp/$name" "$OUT/$name"
+  fi
+  ls -la "$OUT/$name"*
 }
 sweep() {  # name timeout args...
   local name=$1 limit=$2; shift 2
@@ -60,7 +71,7 @@ evalall() {  # timeout: evaluate every packed point, one process per sweep in pa
   done
   wait
   grep -h evaluated $LOGS/eval_*.log | wc -l
-  tar czf "$OUT/evaluated.tar.gz" -C /tmp/ev packed; ls -la "$OUT/evaluated.tar.gz"
+  put evaluated.tar.gz -C /tmp/ev packed
 }
 resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a warm machine), each
                # as one vmapped process like the sweep that began it, stopped by SIGTERM at the
@@ -73,6 +84,9 @@ resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a wa
   fi
   ls -d /tmp/runs/*/*/checkpoints > /dev/null 2>&1 || { echo "no /tmp/runs here (a fresh machine without .gpu_in/full_runs.tar.gz)"; return 1; }
   for sw in /tmp/runs/*/; do
+    # a sweep whose points all finished (run_info: not stopped early) has nothing to continue
+    python3 -c 'import glob, json, sys; fs = glob.glob(sys.argv[1] + "*/run_info.json"); sys.exit(bool(fs) and all(not json.load(open(f))["sessions"][-1].get("stopped_early") for f in fs))' "$sw" \
+      || { echo "finished: $sw"; continue; }
     timeout -k 40 "$1" python3 -m inforl_jax.sweep --resume "$sw" --quiet \
       > "$LOGS/resume_$(basename $sw).log" 2>&1 &
   done
@@ -111,8 +125,8 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
     os.makedirs(os.path.dirname(f.replace("/tmp/runs", root)), exist_ok=True)
     shutil.copy2(f, f.replace("/tmp/runs", root))
 PY
-  tar czf "$OUT/runs.tar.gz" -C /tmp packed; ls -la "$OUT/runs.tar.gz"
-  tar czf "$OUT/full_runs.tar.gz" -C /tmp/full runs; ls -la "$OUT/full_runs.tar.gz"
+  put runs.tar.gz -C /tmp packed
+  skipped full_runs || put full_runs.tar.gz -C /tmp/full runs
   # $OUT's files come back only up to 16 MiB each: the history (~1 MB a checkpoint) in 15 MB
   # parts; here: cat history.tar.gz.part-* | tar xz
   if [ -d /tmp/history ]; then
@@ -219,6 +233,24 @@ case "$stage" in
      # ~104); the learn stage's trace comes back
     profile ${PROFILE_S:-200} --env ant_direction --variants ${PROFILE_VARIANTS:-baseline full_restart} --raw \
       --keep-trace learn
+    ;;
+  G)  # the shipped points that were trained on the CPU, trained again on the GPU with their
+      # exact configs (scripts/config_flags.py; the CPU preset's 128 envs, batch and unroll):
+      # each sweep keeps the shipped point's seed and lambda, its lambda = 0 twin, and more
+      # seeds, since a run's outcome depends on its seed and float order differs on a GPU
+    flags() { python3 scripts/config_flags.py "results/$1" --except seed posterior_weight; }
+    for e in "g_ant ant_direction 0 60 --seeds 0 1 2" \
+             "g_humanoid humanoid_speed 0 30 60 --seeds 0 1" \
+             "g_fetch2 fetch_reach_2goal 0 1 --seeds 0 1" \
+             "g_fetch3 fetch_reach_3goal 0 1 --seeds 0 1" \
+             "g_fetch4 fetch_reach_4goal 0 1 --seeds 2 0 1"; do
+      read -r name env rest <<< "$e"
+      skipped $name && continue
+      weights=${rest%% --seeds*}; seeds=${rest##*--seeds }
+      sweep $name ${TRAIN_S:-420} $(flags $env) --posterior-weights $weights --seeds $seeds &
+    done
+    wait
+    pack
     ;;
   R)  # the next call on the same (warm) machine: C1's trainings go on for TRAIN_S more seconds;
       # on a fresh machine (a later session) from .gpu_in/full_runs.tar.gz, a previous pack's

@@ -123,8 +123,9 @@ def main(argv=None) -> int:
       chosen[env] = best["point"]
       _export(best["dir"], os.path.join(args.results, env))
     # the lambda = 0 twin comes from the chosen point's own sweep (same budget and device) if it
-    # has one
+    # has one, and of the chosen point's seed where the sweep has several
     twins = [r for r in zero if best and os.path.dirname(r["dir"]) == os.path.dirname(best["dir"])]
+    twins.sort(key=lambda r: r["seed"] != best["seed"])
     if twins or zero:
       _export((twins or zero)[0]["dir"], os.path.join(args.results, f"{env}_lambda0"))
   # Earlier entries are kept (other sessions' or machines' runs, the record of what was tried),
