@@ -81,3 +81,28 @@ def test_cli_tiny_run_prints_progress(capsys, tmp_path):
   cfg = json.loads((tmp_path / "x" / "config.json").read_text())
   assert cfg["policy_hidden"] == [16, 16] and cfg["num_envs"] == 8
   assert cfg["device"] == "cpu"  # --device is also config_for's preset selector: passed once
+
+
+@pytest.mark.parametrize("result", sorted(
+    d for d in os.listdir(os.path.join(ROOT, "results"))
+    if os.path.exists(os.path.join(ROOT, "results", d, "config.json"))))
+def test_config_flags_give_back_the_shipped_config(result):
+  """scripts/config_flags.py (used to train a shipped point again on another device) must
+  reproduce every training field of the point's config.json, whatever device parses it."""
+  import argparse
+  import dataclasses
+
+  from inforl_jax import cli as cli_mod
+  sys.path.insert(0, os.path.join(ROOT, "scripts"))
+  import config_flags
+
+  with open(os.path.join(ROOT, "results", result, "config.json")) as f:
+    shipped = json.load(f)
+  p = argparse.ArgumentParser()
+  cli_mod.add_config_args(p)
+  cfg = cli_mod.config_from_args(p.parse_args(config_flags.flags(shipped)))
+  got = dataclasses.asdict(cfg)
+  for name, value in shipped.items():
+    if name in config_flags._WHERE_AND_HOW_KEPT or value is None or value == "":
+      continue
+    assert got[name] == (tuple(value) if isinstance(value, list) else value), name
