@@ -62,7 +62,8 @@ ant_phases() {  # ant's four phases at 4096 envs (raw MJX, Brax PPO, ours lambda
 }
 evalall() {  # timeout: evaluate every packed point, one process per sweep in parallel; the points
              # come from this machine's last pack (a warm machine) or a previous call's tarball
-             # (.gpu_in/runs.tar.gz); the evaluated points come back as one tarball
+             # (.gpu_in/runs.tar.gz); their eval/ directories come back as one tarball, to
+             # unpack over the runs tarball's points
   rm -rf /tmp/ev; mkdir -p /tmp/ev
   if [ -d /tmp/packed ]; then cp -r /tmp/packed /tmp/ev/; else tar xzf .gpu_in/runs.tar.gz -C /tmp/ev || return; fi
   for sw in /tmp/ev/packed/*/; do
@@ -71,7 +72,7 @@ evalall() {  # timeout: evaluate every packed point, one process per sweep in pa
   done
   wait
   grep -h evaluated $LOGS/eval_*.log | wc -l
-  put evaluated.tar.gz -C /tmp/ev packed
+  (cd /tmp/ev && ls -d packed/*/*/eval) > /tmp/ev_dirs && put evaluated.tar.gz -C /tmp/ev -T /tmp/ev_dirs
 }
 resumeall() {  # timeout: continue every sweep of this machine's /tmp/runs (a warm machine), each
                # as one vmapped process like the sweep that began it, stopped by SIGTERM at the
