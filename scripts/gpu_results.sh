@@ -66,7 +66,9 @@ evalall() {  # timeout: evaluate every packed point, one process per sweep in pa
              # unpack over the runs tarball's points
   rm -rf /tmp/ev; mkdir -p /tmp/ev
   if [ -d /tmp/packed ]; then cp -r /tmp/packed /tmp/ev/; else tar xzf .gpu_in/runs.tar.gz -C /tmp/ev || return; fi
+  # (EVAL_SWEEPS="g_ant ...": only these sweeps, e.g. those an R continued after an E)
   for sw in /tmp/ev/packed/*/; do
+    [ -n "${EVAL_SWEEPS:-}" ] && ! [[ " $EVAL_SWEEPS " == *" $(basename "$sw") "* ]] && continue
     timeout "$1" bash -c 'for d in "$0"*/; do python3 -m inforl_jax.evaluate "$d" --quiet \
       && echo "evaluated $d"; done' "$sw" > "$LOGS/eval_$(basename "$sw").log" 2>&1 &
   done
