@@ -18,11 +18,15 @@ _WHERE_AND_HOW_KEPT = ("out", "run_name", "device", "num_devices", "log_every", 
                        "keep_checkpoints", "eval_episodes")
 
 
+def training_fields(config: dict, skip: tuple[str, ...] = ()) -> dict:
+  """The fields of a config.json that say how it trains: what `flags` passes on."""
+  return {name: value for name, value in config.items()
+          if name not in _WHERE_AND_HOW_KEPT and name not in skip and value not in (None, "")}
+
+
 def flags(config: dict, skip: tuple[str, ...] = ()) -> list[str]:
   out: list[str] = []
-  for name, value in config.items():
-    if name in _WHERE_AND_HOW_KEPT or name in skip or value is None or value == "":
-      continue
+  for name, value in training_fields(config, skip).items():
     out.append("--" + name.replace("_", "-"))
     if isinstance(value, bool):
       out.append("true" if value else "false")

@@ -130,12 +130,8 @@ for f in glob.glob("/tmp/runs/*/sweep.*"):
 PY
   put runs.tar.gz -C /tmp packed
   skipped full_runs || put full_runs.tar.gz -C /tmp/full runs
-  # $OUT's files come back only up to 16 MiB each: the history (~1 MB a checkpoint) in 15 MB
-  # parts; here: cat history.tar.gz.part-* | tar xz
-  if [ -d /tmp/history ]; then
-    tar czf /tmp/history.tar.gz -C /tmp/history runs && split -b 15M /tmp/history.tar.gz "$OUT/history.tar.gz.part-"
-    ls -la "$OUT"/history.tar.gz.part-*
-  fi
+  # the history (~1 MB a checkpoint), in parts where it is over 15 MB
+  if [ -d /tmp/history ]; then put history.tar.gz -C /tmp/history runs; fi
 }
 for stage in "$@"; do
 case "$stage" in
@@ -242,15 +238,14 @@ case "$stage" in
       # each sweep keeps the shipped point's seed and lambda, its lambda = 0 twin, and more
       # seeds, since a run's outcome depends on its seed and float order differs on a GPU
     flags() { python3 scripts/config_flags.py "results/$1" --except seed posterior_weight; }
-    for e in "g_ant ant_direction 0 60 --seeds 0 1 2" \
-             "g_humanoid humanoid_speed 0 30 60 --seeds 0 1" \
-             "g_fetch2 fetch_reach_2goal 0 1 --seeds 0 1" \
-             "g_fetch3 fetch_reach_3goal 0 1 --seeds 0 1" \
-             "g_fetch4 fetch_reach_4goal 0 1 --seeds 2 0 1"; do
-      read -r name env rest <<< "$e"
+    for e in "g_ant ant_direction --posterior-weights 0 60 --seeds 0 1 2" \
+             "g_humanoid humanoid_speed --posterior-weights 0 30 60 --seeds 0 1" \
+             "g_fetch2 fetch_reach_2goal --posterior-weights 0 1 --seeds 0 1" \
+             "g_fetch3 fetch_reach_3goal --posterior-weights 0 1 --seeds 0 1" \
+             "g_fetch4 fetch_reach_4goal --posterior-weights 0 1 --seeds 2 0 1"; do
+      read -r name env grid <<< "$e"
       skipped $name && continue
-      weights=${rest%% --seeds*}; seeds=${rest##*--seeds }
-      sweep $name ${TRAIN_S:-420} $(flags $env) --posterior-weights $weights --seeds $seeds &
+      sweep $name ${TRAIN_S:-420} $(flags $env) $grid &
     done
     wait
     pack

@@ -102,7 +102,5 @@ def test_config_flags_give_back_the_shipped_config(result):
   cli_mod.add_config_args(p)
   cfg = cli_mod.config_from_args(p.parse_args(config_flags.flags(shipped)))
   got = dataclasses.asdict(cfg)
-  for name, value in shipped.items():
-    if name in config_flags._WHERE_AND_HOW_KEPT or value is None or value == "":
-      continue
+  for name, value in config_flags.training_fields(shipped).items():
     assert got[name] == (tuple(value) if isinstance(value, list) else value), name
