@@ -12,9 +12,7 @@ trainer's `Learner.iteration` chains):
   its own)
 
 The profiled rollout starts mid-episode (`--warm-rollouts`, 2 rollouts run and fed back first),
-as in training. The physics' cost may depend on the state: on the H200 (session 9) this
-profile's rollout from fresh resets took 271 ms, update_path's rollout after training
-iterations 220 ms.
+as in training: the physics' cost may depend on the state.
 
 Each stage is timed (wall clock, after compilation) and then traced once with `jax.profiler`.
 From the trace's device events (GPU kernels; XLA:CPU's thunks on a CPU) it reports how many
@@ -42,23 +40,38 @@ import sys
 import tempfile
 import time
 
+import jax
+
+import envs_mjx  # noqa: F401  (CPU XLA flags before jax starts its backend)
+import inforl_jax
+from inforl_jax.learner import Hyper
+
+from throughput import bench_config, random_action_steps
+from update_path import VARIANTS
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-
-from update_path import VARIANTS  # noqa: E402  (named Config overrides, shared)
-
-PROFILED = [name for name, (_, xla_flags) in VARIANTS.items() if not xla_flags]
+PROFILED = [name for name, (_, _, xla_flags) in VARIANTS.items() if not xla_flags]
 ROLLOUT_OPTIONS = ("full_restart",)
-"""Config fields that change the rollout: a variant setting one gets its own rollout profiled."""
+"""make_learner options that change the rollout: a variant with one gets its own rollout
+profiled."""
 
 KINDS = (  # (kind, substrings of a kernel name), first match wins
-    ("matmul", ("gemm", "cutlass", "xmma", "cublas", "matmul", "dot", "ynn", "wgmma")),
-    ("copy", ("memcpy", "memset", "copy", "transpose")),
-    ("reduce", ("reduce", "reduction")),
-    ("sort/gather", ("sort", "gather", "scatter", "dynamic-slice", "dynamic_slice",
-                     "dynamic-update-slice", "dynamic_update_slice")),
-    ("fusion", ("fusion",)),
+  ("matmul", ("gemm", "cutlass", "xmma", "cublas", "matmul", "dot", "ynn", "wgmma")),
+  ("copy", ("memcpy", "memset", "copy", "transpose")),
+  ("reduce", ("reduce", "reduction")),
+  (
+    "sort/gather",
+    (
+      "sort",
+      "gather",
+      "scatter",
+      "dynamic-slice",
+      "dynamic_slice",
+      "dynamic-update-slice",
+      "dynamic_update_slice",
+    ),
+  ),
+  ("fusion", ("fusion",)),
 )
 
 
@@ -76,10 +89,16 @@ def device_events(trace: dict) -> tuple[list[dict], list[str]]:
   Modules" lines, which would count the same time twice); on a CPU, XLA's thunks (events that
   name an HLO op)."""
   events = trace["traceEvents"] if isinstance(trace, dict) else trace
-  procs = {e["pid"]: e["args"]["name"] for e in events
-           if e.get("ph") == "M" and e.get("name") == "process_name"}
-  threads = {(e["pid"], e["tid"]): e["args"]["name"] for e in events
-             if e.get("ph") == "M" and e.get("name") == "thread_name"}
+  procs = {
+    e["pid"]: e["args"]["name"]
+    for e in events
+    if e.get("ph") == "M" and e.get("name") == "process_name"
+  }
+  threads = {
+    (e["pid"], e["tid"]): e["args"]["name"]
+    for e in events
+    if e.get("ph") == "M" and e.get("name") == "thread_name"
+  }
   gpu = {pid for pid, name in procs.items() if "GPU" in name or "/device:" in name}
   spans = [e for e in events if e.get("ph") == "X" and "dur" in e]
   if gpu:
@@ -87,8 +106,12 @@ def device_events(trace: dict) -> tuple[list[dict], list[str]]:
     streams = {k for k, v in threads.items() if k[0] in gpu and v.lower().startswith("stream")}
     chosen = [e for e in on_dev if (e["pid"], e["tid"]) in streams] if streams else on_dev
   else:  # XLA:CPU's loop and call thunks contain the thunks of their bodies: keep the leaves
-    chosen = [e for e in spans if "hlo_op" in e.get("args", {})
-              and not e["name"].startswith(("while", "conditional", "call"))]
+    chosen = [
+      e
+      for e in spans
+      if "hlo_op" in e.get("args", {})
+      and not e["name"].startswith(("while", "conditional", "call"))
+    ]
   lines = sorted({threads.get((e["pid"], e["tid"]), str(e["tid"])) for e in chosen})
   return chosen, lines
 
@@ -116,16 +139,20 @@ def summarize(events: list[dict], wall_s: float, updates: int = 0, top: int = 12
     by_kind[k][0] += 1
     by_kind[k][1] += float(e["dur"])
   out = {
-      "wall_ms": 1e3 * wall_s,
-      "kernels": len(events),
-      "span_ms": span / 1e3,
-      "busy_ms": busy / 1e3,
-      "busy_fraction_of_span": busy / span if span else float("nan"),
-      "mean_kernel_us": sum(float(e["dur"]) for e in events) / len(events),
-      "by_kind": {k: {"kernels": n, "ms": t / 1e3} for k, (n, t) in
-                  sorted(by_kind.items(), key=lambda kv: -kv[1][1])},
-      "top_kernels": [{"name": n[:160], "kind": kernel_kind(n), "count": c, "ms": t / 1e3}
-                      for n, (c, t) in sorted(by_name.items(), key=lambda kv: -kv[1][1])[:top]],
+    "wall_ms": 1e3 * wall_s,
+    "kernels": len(events),
+    "span_ms": span / 1e3,
+    "busy_ms": busy / 1e3,
+    "busy_fraction_of_span": busy / span if span else float("nan"),
+    "mean_kernel_us": sum(float(e["dur"]) for e in events) / len(events),
+    "by_kind": {
+      k: {"kernels": n, "ms": t / 1e3}
+      for k, (n, t) in sorted(by_kind.items(), key=lambda kv: -kv[1][1])
+    },
+    "top_kernels": [
+      {"name": n[:160], "kind": kernel_kind(n), "count": c, "ms": t / 1e3}
+      for n, (c, t) in sorted(by_name.items(), key=lambda kv: -kv[1][1])[:top]
+    ],
   }
   if updates:
     out["minibatch_updates"] = updates
@@ -137,9 +164,12 @@ def summarize(events: list[dict], wall_s: float, updates: int = 0, top: int = 12
 def traced(fn, args: tuple, trace_dir: str) -> tuple[dict, str]:
   """Runs `fn(*args)` once under the profiler; returns the perfetto trace as a dict."""
   import jax
+
   with jax.profiler.trace(trace_dir, create_perfetto_trace=True):
     jax.block_until_ready(fn(*args))
-  path = sorted(glob.glob(os.path.join(trace_dir, "**", "perfetto_trace.json.gz"), recursive=True))[-1]
+  path = sorted(glob.glob(os.path.join(trace_dir, "**", "perfetto_trace.json.gz"), recursive=True))[
+    -1
+  ]
   with gzip.open(path, "rt") as f:
     return json.load(f), path
 
@@ -147,6 +177,7 @@ def traced(fn, args: tuple, trace_dir: str) -> tuple[dict, str]:
 def timed(fn, args: tuple, repeats: int) -> float:
   """Seconds per call of `fn(*args)`, already compiled and run once (`main`'s first calls)."""
   import jax
+
   t0 = time.perf_counter()
   for _ in range(repeats):
     r = fn(*args)
@@ -155,43 +186,57 @@ def timed(fn, args: tuple, repeats: int) -> float:
 
 
 def main(argv=None) -> int:
-  p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p = argparse.ArgumentParser(
+    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+  )
   p.add_argument("--env", default="ant_direction")
   p.add_argument("--num-envs", type=int, default=0, help="0 = the env's preset")
-  p.add_argument("--variants", nargs="+", default=["baseline"], choices=PROFILED,
-                 help="config variants of benchmarks/update_path.py (those without XLA flags): "
-                      "the first profiles both stages; each further one its learn stage alone, "
-                      "on the first one's rollout data (same shapes), in this process")
+  p.add_argument(
+    "--variants",
+    nargs="+",
+    default=["baseline"],
+    choices=PROFILED,
+    help="config variants of benchmarks/update_path.py (those without XLA flags): "
+    "the first profiles both stages; each further one its learn stage alone, "
+    "on the first one's rollout data (same shapes), in this process",
+  )
   p.add_argument("--repeats", type=int, default=3, help="timed calls per stage after compilation")
   p.add_argument("--cpu-small", action="store_true", help="CI-sized: 64 envs, 4 minibatches")
-  p.add_argument("--keep-trace", nargs="*", default=[], choices=["rollout", "learn"],
-                 help="stages whose perfetto trace (first variant) is copied to --out (a GPU "
-                      "rollout's is large)")
+  p.add_argument(
+    "--keep-trace",
+    nargs="*",
+    default=[],
+    choices=["rollout", "learn"],
+    help="stages whose perfetto trace (first variant) is copied to --out (a GPU "
+    "rollout's is large)",
+  )
   p.add_argument("--out", default=os.path.join(HERE, "results"))
-  p.add_argument("--warm-rollouts", type=int, default=2,
-                 help="rollouts run (and fed back) before profiling, so the profiled one starts "
-                      "mid-episode as in training rather than from resets")
-  p.add_argument("--raw", action="store_true",
-                 help="also profile raw MJX: the rollout's number of steps of vmapped env.step "
-                      "with uniform random actions (the physics alone), to compare kernels/step")
+  p.add_argument(
+    "--warm-rollouts",
+    type=int,
+    default=2,
+    help="rollouts run (and fed back) before profiling, so the profiled one starts "
+    "mid-episode as in training rather than from resets",
+  )
+  p.add_argument(
+    "--raw",
+    action="store_true",
+    help="also profile raw MJX: the rollout's number of steps of vmapped env.step "
+    "with uniform random actions (the physics alone), to compare kernels/step",
+  )
   p.add_argument("--tag", default="")
   args = p.parse_args(argv)
 
-  import jax
-
-  import envs_mjx  # noqa: F401  (CPU XLA flags before jax starts its backend)
-  import inforl_jax
-  from inforl_jax.update import Hyper
-
   backend = jax.default_backend()
-  base = inforl_jax.config_for(args.env, "gpu" if backend == "gpu" else "cpu")
+  base = bench_config(args.env)
   if args.cpu_small:
     base = base.replace(num_envs=64, batch_size=64, num_minibatches=4)
   if args.num_envs:
     base = base.replace(num_envs=args.num_envs)
 
   def stages_for(variant: str):
-    learner = inforl_jax.make_learner(base.replace(**VARIANTS[variant][0]))
+    overrides, options, _ = VARIANTS[variant]
+    learner = inforl_jax.make_learner(base.replace(**overrides), **options)
     hyper = Hyper.from_config(learner.config)
 
     def learn_fn(ts, env_state, data, key):
@@ -204,8 +249,6 @@ def main(argv=None) -> int:
     """The physics alone: `steps` vmapped env steps with random actions (throughput.py's raw
     phase), from fresh states stepped once through the same scan (so mid-episode, like the
     warmed rollout)."""
-    from throughput import random_action_steps
-
     n = learner.config.num_envs
     raw = jax.jit(random_action_steps(learner.env.env, n, steps))
     state = learner.env.fresh_states(jax.random.PRNGKey(3), n)
@@ -214,10 +257,18 @@ def main(argv=None) -> int:
     return raw, state
 
   key_r, key_l = jax.random.PRNGKey(1), jax.random.PRNGKey(2)
-  report: dict = {"meta": {"env": args.env, "device": jax.devices()[0].device_kind, "backend": backend,
-                           "jax": jax.__version__, "time": time.strftime("%Y-%m-%d %H:%M:%S"),
-                           "xla_flags": os.environ.get("XLA_FLAGS", ""), "repeats": args.repeats},
-                  "runs": {}}
+  report: dict = {
+    "meta": {
+      "env": args.env,
+      "device": jax.devices()[0].device_kind,
+      "backend": backend,
+      "jax": jax.__version__,
+      "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+      "xla_flags": os.environ.get("XLA_FLAGS", ""),
+      "repeats": args.repeats,
+    },
+    "runs": {},
+  }
   tmp = tempfile.mkdtemp(prefix="inforl_profile_")
   os.makedirs(args.out, exist_ok=True)
   tag = f"{args.env}_{backend}{('_' + args.tag) if args.tag else ''}"
@@ -230,7 +281,7 @@ def main(argv=None) -> int:
     stages: dict = {}
     # The first variant's rollout is profiled and feeds every later learn stage; a later variant
     # that changes the rollout (ROLLOUT_OPTIONS) profiles its own rollout and learns on its data.
-    if data is None or set(VARIANTS[variant][0]) & set(ROLLOUT_OPTIONS):
+    if data is None or set(VARIANTS[variant][1]) & set(ROLLOUT_OPTIONS):
       t0 = time.perf_counter()
       env_state, vdata = jax.block_until_ready(rollout(ts, key_r))
       first_call["rollout"] = time.perf_counter() - t0
@@ -251,14 +302,31 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     jax.block_until_ready(learn(ts, env_state, vdata, key_l))
     first_call["learn"] = time.perf_counter() - t0
-    stages["learn"] = (learn, (ts, env_state, vdata, key_l),
-                       cfg.num_minibatches * cfg.num_updates_per_batch)
-    run: dict = {"first_call_s": first_call, "stages": {},
-                 "config": {k: getattr(cfg, k) for k in (
-                     "num_envs", "unroll_length", "batch_size", "num_minibatches",
-                     "num_updates_per_batch", "num_unrolls", "steps_per_iteration",
-                     "network_dtype", "minibatch_unroll", "flat_optimizer", "full_restart",
-                     "policy_hidden", "posterior_hidden")}}
+    stages["learn"] = (
+      learn,
+      (ts, env_state, vdata, key_l),
+      cfg.num_minibatches * cfg.num_updates_per_batch,
+    )
+    run: dict = {
+      "first_call_s": first_call,
+      "stages": {},
+      "config": {
+        k: getattr(cfg, k)
+        for k in (
+          "num_envs",
+          "unroll_length",
+          "batch_size",
+          "num_minibatches",
+          "num_updates_per_batch",
+          "num_unrolls",
+          "steps_per_iteration",
+          "network_dtype",
+          "policy_hidden",
+          "posterior_hidden",
+        )
+      },
+      "full_restart": learner.env.full_restart,
+    }
     for name, (fn, fargs, n_upd) in stages.items():
       wall = timed(fn, fargs, args.repeats)
       trace, path = traced(fn, fargs, os.path.join(tmp, f"{variant}_{name}"))
@@ -279,25 +347,39 @@ def main(argv=None) -> int:
 
   first = report["runs"][args.variants[0]]
   rollout_ms = first["stages"]["rollout"]["wall_ms"]
-  print(f"device: {report['meta']['device']}, {args.env}, {base.num_envs} envs, "
-        f"{first['config']['steps_per_iteration']:,} steps/iteration")
-  print(f"{'variant':16s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
-        f"{'kern/upd':>8s} {'kern/step':>9s} {'us/kernel':>9s} {'steps/s':>10s}")
+  print(
+    f"device: {report['meta']['device']}, {args.env}, {base.num_envs} envs, "
+    f"{first['config']['steps_per_iteration']:,} steps/iteration"
+  )
+  print(
+    f"{'variant':16s} {'stage':8s} {'wall ms':>8s} {'busy ms':>8s} {'busy/span':>9s} {'kernels':>8s} "
+    f"{'kern/upd':>8s} {'kern/step':>9s} {'us/kernel':>9s} {'steps/s':>10s}"
+  )
   for variant, run in report["runs"].items():
     own_rollout_ms = run["stages"].get("rollout", {}).get("wall_ms", rollout_ms)
-    sps = first["config"]["steps_per_iteration"] / (1e-3 * (own_rollout_ms + run["stages"]["learn"]["wall_ms"]))
+    sps = first["config"]["steps_per_iteration"] / (
+      1e-3 * (own_rollout_ms + run["stages"]["learn"]["wall_ms"])
+    )
     for name, s in run["stages"].items():
-      print(f"{variant:16s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
-            f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
-            f"{s.get('kernels_per_update', float('nan')):8.1f} "
-            f"{s.get('kernels_per_step', float('nan')):9.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
-            + (f"{sps:10,.0f}" if name == "learn" else
-               f"{first['config']['steps_per_iteration'] / (1e-3 * s['wall_ms']):10,.0f}"
-               if name == "raw" else ""))
+      print(
+        f"{variant:16s} {name:8s} {s['wall_ms']:8.1f} {s.get('busy_ms', 0):8.1f} "
+        f"{s.get('busy_fraction_of_span', float('nan')):9.2f} {s['kernels']:8d} "
+        f"{s.get('kernels_per_update', float('nan')):8.1f} "
+        f"{s.get('kernels_per_step', float('nan')):9.1f} {s.get('mean_kernel_us', float('nan')):9.1f} "
+        + (
+          f"{sps:10,.0f}"
+          if name == "learn"
+          else f"{first['config']['steps_per_iteration'] / (1e-3 * s['wall_ms']):10,.0f}"
+          if name == "raw"
+          else ""
+        )
+      )
   for variant, run in report["runs"].items():
     for name, s in run["stages"].items():
-      print(f"-- {variant} {name}: busy ms by kind: " + ", ".join(
-          f"{k} {v['ms']:.1f} ({v['kernels']})" for k, v in s.get("by_kind", {}).items()))
+      print(
+        f"-- {variant} {name}: busy ms by kind: "
+        + ", ".join(f"{k} {v['ms']:.1f} ({v['kernels']})" for k, v in s.get("by_kind", {}).items())
+      )
       for k in s.get("top_kernels", [])[:5]:
         print(f"   {k['ms']:8.2f} ms {k['count']:6d}x  {k['name'][:90]}")
   return 0

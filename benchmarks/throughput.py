@@ -28,16 +28,16 @@ import platform
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import jax
+import jax.numpy as jnp
+import numpy as np
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-
-import envs_mjx  # noqa: E402,F401  (sets CPU XLA flags before jax starts)
-import inforl_jax  # noqa: E402
-from inforl_jax.sweep import program_bytes  # noqa: E402
-from inforl_jax.update import Hyper  # noqa: E402
+import envs_mjx  # noqa: F401  (sets CPU XLA flags before jax starts)
+import inforl_jax
+from inforl_jax.learner import Hyper
+from inforl_jax.presets import brax_preset
+from inforl_jax.sweep import program_bytes
+from inforl_jax.wrapper import strong_types
 
 _T0 = time.perf_counter()  # the process's start, for the elapsed time in progress lines
 
@@ -69,11 +69,14 @@ def _block(x):
 def random_action_steps(env, num_envs: int, steps: int):
   """`run(state, key) -> state`: `steps` vmapped `env.step`s of `num_envs` envs with uniform
   random actions, as one `lax.scan` (the bare physics, unjitted)."""
+
   def run(state, key):
     def body(s, k):
       a = jax.random.uniform(k, (num_envs, env.action_size), minval=-1, maxval=1)
       return jax.vmap(env.step)(s, a), ()
+
     return jax.lax.scan(body, state, jax.random.split(key, steps))[0]
+
   return run
 
 
@@ -81,7 +84,7 @@ def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
   """Env steps/s of vmapped `env.step` with uniform random actions, `unroll` steps per call."""
   reset = jax.jit(jax.vmap(env.reset))
   run = random_action_steps(env, num_envs, unroll)
-  state = inforl_jax.envs.strong_types(_block(reset(jax.random.split(jax.random.PRNGKey(0), num_envs))))
+  state = strong_types(_block(reset(jax.random.split(jax.random.PRNGKey(0), num_envs))))
   t0 = time.perf_counter()
   compiled = jax.jit(run, donate_argnums=0).lower(state, jax.random.PRNGKey(1)).compile()
   state = _block(compiled(state, jax.random.PRNGKey(1)))
@@ -91,16 +94,21 @@ def bench_raw(env, num_envs: int, unroll: int, repeats: int) -> dict:
     state = compiled(state, jax.random.PRNGKey(2 + i))
   _block(state)
   dt = time.perf_counter() - t0
-  return {"env_steps_per_s": repeats * unroll * num_envs / dt, "compile_s": compile_s,
-          "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes()}
+  return {
+    "env_steps_per_s": repeats * unroll * num_envs / dt,
+    "compile_s": compile_s,
+    "program_bytes": program_bytes(compiled),
+    "peak_bytes": _peak_bytes(),
+  }
 
 
-def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int,
-               stages: bool = False) -> dict:
+def bench_ours(
+  cfg: inforl_jax.Config, iterations: int, repeats: int, stages: bool = False, **learner_options
+) -> dict:
   """Env steps/s of our jitted chunk of `iterations` PPO+posterior iterations; with `stages`,
   also the time of one iteration's rollout alone (the rest of the iteration is GAE, posterior
-  rewards and the minibatch epochs)."""
-  learner = inforl_jax.make_learner(cfg)
+  rewards and the minibatch epochs). `learner_options` go to `make_learner`."""
+  learner = inforl_jax.make_learner(cfg, **learner_options)
   hyper = Hyper.from_config(learner.config)
   ts = jax.jit(learner.init)(jax.random.PRNGKey(0))
   run = jax.jit(lambda ts, k: learner.run(ts, k, hyper, iterations), donate_argnums=0)
@@ -115,9 +123,13 @@ def bench_ours(cfg: inforl_jax.Config, iterations: int, repeats: int,
   dt = time.perf_counter() - t0
   steps = repeats * iterations * cfg.steps_per_iteration
   per_call = dt / repeats
-  out = {"env_steps_per_s": steps / dt, "compile_s": max(first - per_call, 0.0),
-         "program_bytes": program_bytes(compiled), "peak_bytes": _peak_bytes(),
-         "final_policy_loss": float(np.asarray(metrics["policy_loss"])[-1])}
+  out = {
+    "env_steps_per_s": steps / dt,
+    "compile_s": max(first - per_call, 0.0),
+    "program_bytes": program_bytes(compiled),
+    "peak_bytes": _peak_bytes(),
+    "final_policy_loss": float(np.asarray(metrics["policy_loss"])[-1]),
+  }
   if stages:
     rollout = jax.jit(lambda ts, k: learner.rollout(ts, k)[1])  # all of it, so none is pruned
     _block(rollout(ts, jax.random.PRNGKey(0)))
@@ -144,28 +156,51 @@ def bench_brax(env, cfg: inforl_jax.Config, iterations: int, epochs: int = 3) ->
   seen: list[tuple[int, dict]] = []
   steps_per_epoch = iterations * cfg.steps_per_iteration
   make_net = lambda *a, **k: ppo_networks.make_ppo_networks(  # noqa: E731
-      *a, policy_hidden_layer_sizes=cfg.policy_hidden,
-      value_hidden_layer_sizes=cfg.value_hidden, **k)
+    *a, policy_hidden_layer_sizes=cfg.policy_hidden, value_hidden_layer_sizes=cfg.value_hidden, **k
+  )
   t0 = time.perf_counter()
-  ppo.train(environment=env, num_timesteps=epochs * steps_per_epoch, num_evals=epochs + 1, run_evals=False,
-            num_envs=cfg.num_envs, episode_length=cfg.episode_length,
-            unroll_length=cfg.unroll_length, batch_size=cfg.batch_size,
-            num_minibatches=cfg.num_minibatches, num_updates_per_batch=cfg.num_updates_per_batch,
-            learning_rate=cfg.learning_rate, entropy_cost=cfg.entropy_cost,
-            discounting=cfg.discounting, reward_scaling=cfg.reward_scaling,
-            normalize_observations=True, max_grad_norm=cfg.max_grad_norm,
-            network_factory=make_net, seed=0,
-            progress_fn=lambda step, m: seen.append((step, dict(m))))
+  ppo.train(
+    environment=env,
+    num_timesteps=epochs * steps_per_epoch,
+    num_evals=epochs + 1,
+    run_evals=False,
+    num_envs=cfg.num_envs,
+    episode_length=cfg.episode_length,
+    unroll_length=cfg.unroll_length,
+    batch_size=cfg.batch_size,
+    num_minibatches=cfg.num_minibatches,
+    num_updates_per_batch=cfg.num_updates_per_batch,
+    learning_rate=cfg.learning_rate,
+    entropy_cost=cfg.entropy_cost,
+    discounting=cfg.discounting,
+    reward_scaling=cfg.reward_scaling,
+    normalize_observations=True,
+    max_grad_norm=cfg.max_grad_norm,
+    network_factory=make_net,
+    seed=0,
+    progress_fn=lambda step, m: seen.append((step, dict(m))),
+  )
   wall = time.perf_counter() - t0
   sps = [float(m["training/sps"]) for _, m in seen if "training/sps" in m]
   epoch_s = steps_per_epoch / sps[-1] if sps else float("nan")
-  return {"env_steps_per_s": sps[-1] if sps else float("nan"),
-          "compile_s": max(wall - epochs * epoch_s, 0.0), "peak_bytes": _peak_bytes(),
-          "sps_per_epoch": sps}
+  return {
+    "env_steps_per_s": sps[-1] if sps else float("nan"),
+    "compile_s": max(wall - epochs * epoch_s, 0.0),
+    "peak_bytes": _peak_bytes(),
+    "sps_per_epoch": sps,
+  }
+
+
+def bench_config(env_name: str) -> inforl_jax.Config:
+  """The config every benchmark starts from: on a GPU Brax's PPO settings (4096 envs for Ant),
+  on a CPU the recipe's batch (128 envs); the paper's posterior on both."""
+  if jax.default_backend() == "gpu":
+    return inforl_jax.Config(env=env_name, **brax_preset(env_name))
+  return inforl_jax.config_for(env_name, "paper")
 
 
 def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
-  base = inforl_jax.config_for(env_name, "gpu" if jax.default_backend() == "gpu" else "cpu")
+  base = bench_config(env_name)
   cfg = base.replace(num_envs=num_envs, log_every=1)
   if args.batch_size:
     cfg = cfg.replace(batch_size=args.batch_size)
@@ -192,12 +227,16 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
     else:
       row[phase] = bench_ours(cfg, args.iterations, args.repeats, stages=True)
     r = row[phase]
-    print(f"[{env_name} x{num_envs}] {phase} (at {time.perf_counter() - _T0:.0f} s): "
-          f"{r.get('env_steps_per_s', float('nan')):,.0f} "
-          f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
-          + (f", {r['error']}" if "error" in r else "")
-          + (f"; rollout {r['rollout_fraction']:.0%} of an iteration" if "rollout_fraction" in r
-             else ""), flush=True)
+    print(
+      f"[{env_name} x{num_envs}] {phase} (at {time.perf_counter() - _T0:.0f} s): "
+      f"{r.get('env_steps_per_s', float('nan')):,.0f} "
+      f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
+      + (f", {r['error']}" if "error" in r else "")
+      + (
+        f"; rollout {r['rollout_fraction']:.0%} of an iteration" if "rollout_fraction" in r else ""
+      ),
+      flush=True,
+    )
     save(row)  # after every phase, so that a run killed at its time limit keeps what it measured
   add_ratios(row)
   return row
@@ -214,28 +253,46 @@ def add_ratios(row: dict) -> None:
 
 
 def print_table(rows: list[dict]) -> None:
-  hdr = (f"{'env':16s} {'envs':>6s} {'raw sps':>10s} {'brax sps':>10s} {'ours0 sps':>10s} "
-         f"{'ours sps':>10s} {'ours/brax':>9s} {'ours/raw':>8s} {'compile ours':>12s} "
-         f"{'compile brax':>12s} {'peak MiB':>9s}")
+  hdr = (
+    f"{'env':16s} {'envs':>6s} {'raw sps':>10s} {'brax sps':>10s} {'ours0 sps':>10s} "
+    f"{'ours sps':>10s} {'ours/brax':>9s} {'ours/raw':>8s} {'compile ours':>12s} "
+    f"{'compile brax':>12s} {'peak MiB':>9s}"
+  )
   print(hdr)
   for r in rows:
+
     def g(p, k="env_steps_per_s", r=r):
       return r.get(p, {}).get(k, float("nan"))
-    peak = max([v for v in (g(p, "peak_bytes") for p in ("raw", "brax", "ours0", "ours"))
-                if isinstance(v, int | float) and v == v] or [float("nan")])
-    print(f"{r['env']:16s} {r['num_envs']:6d} {g('raw'):10.0f} {g('brax'):10.0f} {g('ours0'):10.0f} "
-          f"{g('ours'):10.0f} {r.get('ours_over_brax', float('nan')):9.2f} "
-          f"{r.get('ours_over_raw', float('nan')):8.2f} {g('ours', 'compile_s'):12.1f} "
-          f"{g('brax', 'compile_s'):12.1f} {peak / 2**20:9.0f}")
+
+    peak = max(
+      [
+        v
+        for v in (g(p, "peak_bytes") for p in ("raw", "brax", "ours0", "ours"))
+        if isinstance(v, int | float) and v == v
+      ]
+      or [float("nan")]
+    )
+    print(
+      f"{r['env']:16s} {r['num_envs']:6d} {g('raw'):10.0f} {g('brax'):10.0f} {g('ours0'):10.0f} "
+      f"{g('ours'):10.0f} {r.get('ours_over_brax', float('nan')):9.2f} "
+      f"{r.get('ours_over_raw', float('nan')):8.2f} {g('ours', 'compile_s'):12.1f} "
+      f"{g('brax', 'compile_s'):12.1f} {peak / 2**20:9.0f}"
+    )
 
 
 def plot_scaling(rows: list[dict], path: str, device: str) -> None:
   import matplotlib
+
   matplotlib.use("Agg")
   import matplotlib.pyplot as plt
+
   fig, ax = plt.subplots(figsize=(6, 4))
-  for phase, label in (("raw", "raw MJX step"), ("brax", "Brax PPO"), ("ours0", "ours, lambda=0"),
-                       ("ours", "ours, InfoRL")):
+  for phase, label in (
+    ("raw", "raw MJX step"),
+    ("brax", "Brax PPO"),
+    ("ours0", "ours, lambda=0"),
+    ("ours", "ours, InfoRL"),
+  ):
     xs = [r["num_envs"] for r in rows if phase in r and "env_steps_per_s" in r[phase]]
     ys = [r[phase]["env_steps_per_s"] for r in rows if phase in r and "env_steps_per_s" in r[phase]]
     if xs:
@@ -252,31 +309,47 @@ def plot_scaling(rows: list[dict], path: str, device: str) -> None:
 
 
 def main(argv=None) -> int:
-  p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+  p = argparse.ArgumentParser(
+    description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+  )
   p.add_argument("--env", nargs="+", default=["ant_direction"])
   p.add_argument("--num-envs", type=int, nargs="+", default=None)
-  p.add_argument("--scaling", type=int, nargs="+", default=None,
-                 help="num_envs sweep; writes a plot per env")
+  p.add_argument(
+    "--scaling", type=int, nargs="+", default=None, help="num_envs sweep; writes a plot per env"
+  )
   p.add_argument("--iterations", type=int, default=4, help="iterations per timed call")
   p.add_argument("--repeats", type=int, default=2, help="timed calls after compilation")
   p.add_argument("--batch-size", type=int, default=0)
   p.add_argument("--num-minibatches", type=int, default=0)
   p.add_argument("--skip", nargs="*", default=[], choices=["raw", "brax", "ours0", "ours"])
-  p.add_argument("--cpu-small", action="store_true",
-                 help="CI-sized run: 64 envs, small batch, 1 iteration per call")
-  p.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
+  p.add_argument(
+    "--cpu-small",
+    action="store_true",
+    help="CI-sized run: 64 envs, small batch, 1 iteration per call",
+  )
+  p.add_argument(
+    "--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+  )
   p.add_argument("--tag", default="", help="suffix for the result file names")
-  p.add_argument("--plot-from", metavar="JSON", default=None,
-                 help="only redraw the scaling plot (next to JSON) from a saved result, e.g. one "
-                      "whose run was cut off before its own plot")
+  p.add_argument(
+    "--plot-from",
+    metavar="JSON",
+    default=None,
+    help="only redraw the scaling plot (next to JSON) from a saved result, e.g. one "
+    "whose run was cut off before its own plot",
+  )
   args = p.parse_args(argv)
   if args.plot_from:
     with open(args.plot_from) as f:
       saved = json.load(f)
-    rows = [r for r in saved["rows"] if any("env_steps_per_s" in r.get(k, {}) for k in ("raw", "ours"))]
+    rows = [
+      r for r in saved["rows"] if any("env_steps_per_s" in r.get(k, {}) for k in ("raw", "ours"))
+    ]
     for r in rows:  # a row's ratios are written only when its last phase ends
       add_ratios(r)
-    name = os.path.basename(args.plot_from).replace("throughput_", "scaling_").replace(".json", ".png")
+    name = (
+      os.path.basename(args.plot_from).replace("throughput_", "scaling_").replace(".json", ".png")
+    )
     plot_scaling(rows, os.path.join(os.path.dirname(args.plot_from), name), saved["meta"]["device"])
     print_table(rows)
     return 0
@@ -289,13 +362,24 @@ def main(argv=None) -> int:
 
   import brax
   import mujoco
-  meta = {"device": jax.devices()[0].device_kind, "backend": jax.default_backend(),
-          "jax": jax.__version__, "brax": brax.__version__, "mujoco": mujoco.__version__,
-          "python": platform.python_version(), "xla_flags": os.environ.get("XLA_FLAGS", ""),
-          "iterations_per_call": args.iterations, "repeats": args.repeats,
-          "time": time.strftime("%Y-%m-%d %H:%M:%S")}
-  print(f"device: {meta['device']} ({meta['backend']}), jax {meta['jax']}, brax {meta['brax']}, "
-        f"mujoco {meta['mujoco']}", flush=True)
+
+  meta = {
+    "device": jax.devices()[0].device_kind,
+    "backend": jax.default_backend(),
+    "jax": jax.__version__,
+    "brax": brax.__version__,
+    "mujoco": mujoco.__version__,
+    "python": platform.python_version(),
+    "xla_flags": os.environ.get("XLA_FLAGS", ""),
+    "iterations_per_call": args.iterations,
+    "repeats": args.repeats,
+    "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+  }
+  print(
+    f"device: {meta['device']} ({meta['backend']}), jax {meta['jax']}, brax {meta['brax']}, "
+    f"mujoco {meta['mujoco']}",
+    flush=True,
+  )
   os.makedirs(args.out, exist_ok=True)
   all_rows = []
   for env_name in args.env:

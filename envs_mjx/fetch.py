@@ -12,6 +12,9 @@ grip velocity * dt in the observation, success = distance < 0.05.
 
 The model is `assets/fetch_reach.xml`, a primitive-geom rewrite of the Fetch arm; its header
 comment lists what differs from FetchReach and why.
+
+`physics` picks the MJX implementation (`envs_mjx.physics`): JAX runs the substeps below (with
+MuJoCo 4's weld term that MJX 3.17's JAX solver lacks), MuJoCo Warp runs `mjx.step`.
 """
 
 import functools
@@ -30,7 +33,9 @@ from mujoco.mjx._src import forward as mjx_forward
 from mujoco.mjx._src import math as mjx_math
 from mujoco.mjx._src import solver as mjx_solver
 
+from envs_mjx import physics as physics_impl
 from envs_mjx._shapes import ShapeObservationSize
+from envs_mjx.physics import Physics
 
 XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "fetch_reach.xml")
 
@@ -40,25 +45,38 @@ XML_PATH = os.path.join(os.path.dirname(__file__), "assets", "fetch_reach.xml")
 # recomputes it and compares it with gymnasium-robotics' own FetchReach.
 # qpos/qvel order: torso_lift, shoulder_pan, shoulder_lift, upperarm_roll, elbow_flex,
 # forearm_roll, wrist_flex, wrist_roll.
-RESET_QPOS = np.array([
-    0.0015383107225961934, 0.009657578608908113, -0.8251776772865136, -0.0030516212722257706,
-    1.4438237299076158, 0.002579414462543817, 0.9530837799855625, 0.005924760297170658,
-])
-RESET_QVEL = np.array([
-    0.004128090886115441, 0.000725620960733022, 0.0067689775051483604, -0.001389651551463516,
-    0.002790558703235083, 0.001174968411190169, -0.009517460542686608, -0.000989205680155756,
-])
-RESET_MOCAP_POS = np.array([
-    1.3418000000000003, 0.7491, 0.555,
-])
-RESET_MOCAP_QUAT = np.array([
-    0.7071067811865475, 0.0, 0.7071067811865475, 0.0,
-])
-RESET_GRIP_POS = np.array([
-    1.3417981128125924, 0.7491007360005275, 0.534794356014839,
-])
+RESET_QPOS = np.array(
+  [
+    0.0015383107225961934,
+    0.009657578608908113,
+    -0.8251776772865136,
+    -0.0030516212722257706,
+    1.4438237299076158,
+    0.002579414462543817,
+    0.9530837799855625,
+    0.005924760297170658,
+  ]
+)
+RESET_QVEL = np.array(
+  [
+    0.004128090886115441,
+    0.000725620960733022,
+    0.0067689775051483604,
+    -0.001389651551463516,
+    0.002790558703235083,
+    0.001174968411190169,
+    -0.009517460542686608,
+    -0.000989205680155756,
+  ]
+)
+RESET_MOCAP_POS = np.array([1.3418000000000003, 0.7491, 0.555])
+RESET_MOCAP_QUAT = np.array([0.7071067811865475, 0.0, 0.7071067811865475, 0.0])
+RESET_GRIP_POS = np.array([1.3417981128125924, 0.7491007360005275, 0.534794356014839])
 """robot0:grip at the reset state (FetchReach's: 1.3418, 0.7491, 0.5347)."""
 
+RESET_NOISE_SCALE = 0.03
+"""Default half-width (rad) of the uniform noise on each arm joint at reset: the grip starts
+about 2 cm (up to ~5 cm) from FetchReach's rest position."""
 DISTANCE_THRESHOLD = 0.05
 """FetchReach's success radius (m)."""
 ACTION_SCALE = 0.05
@@ -84,19 +102,19 @@ def compute_reset_state(xml_path: str = XML_PATH) -> dict[str, np.ndarray]:
   mujoco.mj_step(m, d, nstep=10 * 20)
   mujoco.mj_forward(m, d)
   return {
-      "qpos": d.qpos.copy(),
-      "qvel": d.qvel.copy(),
-      "mocap_pos": d.mocap_pos[0].copy(),
-      "mocap_quat": d.mocap_quat[0] / np.linalg.norm(d.mocap_quat[0]),
-      "grip_pos": d.site("robot0:grip").xpos.copy(),
+    "qpos": d.qpos.copy(),
+    "qvel": d.qvel.copy(),
+    "mocap_pos": d.mocap_pos[0].copy(),
+    "mocap_quat": d.mocap_quat[0] / np.linalg.norm(d.mocap_quat[0]),
+    "grip_pos": d.site("robot0:grip").xpos.copy(),
   }
 
 
 def goal_layout(
-    n_goals: int,
-    radius: float = 0.15,
-    first_angle: float = np.pi / 2,
-    center: np.ndarray = RESET_GRIP_POS,
+  n_goals: int,
+  radius: float = 0.15,
+  first_angle: float = np.pi / 2,
+  center: np.ndarray = RESET_GRIP_POS,
 ) -> np.ndarray:
   """Goals on a horizontal circle around the reset grip position.
 
@@ -123,12 +141,12 @@ def _reset_pipeline_state(xml_path: str):
   """
   sys = mjcf.load_model(mujoco.MjModel.from_xml_path(xml_path))
   ps = jax.jit(mjx_pipeline.init)(
-      sys, jnp.asarray(RESET_QPOS, jnp.float32), jnp.asarray(RESET_QVEL, jnp.float32)
+    sys, jnp.asarray(RESET_QPOS, jnp.float32), jnp.asarray(RESET_QVEL, jnp.float32)
   )
   ps = jax.device_get(ps)
   return ps.replace(
-      mocap_pos=RESET_MOCAP_POS.astype(np.float32)[None],
-      mocap_quat=RESET_MOCAP_QUAT.astype(np.float32)[None],
+    mocap_pos=RESET_MOCAP_POS.astype(np.float32)[None],
+    mocap_quat=RESET_MOCAP_QUAT.astype(np.float32)[None],
   )
 
 
@@ -143,25 +161,33 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
   Action [4] in [-1, 1] (clipped): mocap offset (x, y, z) * 0.05 m from the gripper; a[3] ignored.
   state.info: `grip_pos` [3], `goals` [N, 3].
   state.metrics: `distance` (to the nearest goal), `nearest_goal` (its index, float32),
-    `success` (1.0 if distance < 0.05, else 0.0).
+    `success` (1.0 if distance < 0.05, else 0.0), `physics_overflow` (see `envs_mjx.physics`).
   `done` is always 0: episodes end by truncation after `episode_length` steps, done by the
-  trainer's episode wrapper. reset(rng) ignores rng: FetchReach starts every episode in the same
-  robot state and its goal is the only random part, fixed here.
+  trainer's episode wrapper.
+
+  Reset: FetchReach's rest state with each of the 7 arm joints moved by U(-s, s) rad
+  (`reset_noise_scale` s), the mocap target put on the moved gripper, so that episodes start
+  a few cm apart (FetchReach's own randomness is its goal, fixed here). s = 0 is FetchReach's
+  deterministic start.
   """
 
   episode_length = EPISODE_LENGTH
 
   def __init__(
-      self,
-      n_goals: int = 2,
-      goal_radius: float = 0.15,
-      first_goal_angle: float = np.pi / 2,
-      **kwargs,
+    self,
+    n_goals: int = 2,
+    goal_radius: float = 0.15,
+    first_goal_angle: float = np.pi / 2,
+    reset_noise_scale: float = RESET_NOISE_SCALE,
+    physics: Physics | str = "jax",
+    **kwargs,
   ):
     """Args:
     n_goals: number of goals N.
     goal_radius: distance (m) of every goal from the reset grip position.
     first_goal_angle: angle (rad, from +x, counter-clockwise from above) of goal 0.
+    reset_noise_scale: half-width (rad) of the uniform noise on the arm joints at reset.
+    physics: the MJX implementation (`envs_mjx.physics`).
     **kwargs: passed to PipelineEnv (e.g. debug). n_frames defaults to FetchReach's 20 substeps;
       backend must be 'mjx' (the substep is MJX's, see _substep).
     """
@@ -172,6 +198,7 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     mj_model = mujoco.MjModel.from_xml_path(XML_PATH)
     sys = mjcf.load_model(mj_model)
     super().__init__(sys, **kwargs)
+    physics_impl.use_physics(self, physics)
     self.n_goals = n_goals
     self._goals = goal_layout(n_goals, goal_radius, first_goal_angle).astype(np.float32)
     self._gripper_body = mj_model.body("robot0:gripper_link").id
@@ -189,6 +216,9 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
       b = mj_model.body_parentid[b]
     self._gripper_dof_mask = np.isin(mj_model.dof_bodyid, list(ancestors)).astype(np.float32)
     self._reset_ps = _reset_pipeline_state(XML_PATH)
+    self._reset_noise_scale = float(reset_noise_scale)
+    # qpos entries of the 7 arm joints (the first joint is the torso lift)
+    self._arm_qpos = np.arange(1, mj_model.nq)
 
   @property
   def action_size(self) -> int:
@@ -202,11 +232,15 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
   restart_reads = ("xpos", "xquat")
   """Pipeline-state fields `step` reads before the physics recomputes them (the gripper pose the
   mocap target is set from), which a restarted slot must therefore take from its fresh state
-  (see `inforl_jax.envs.MJX_RESTART_FIELDS`)."""
+  (see `inforl_jax.wrapper.MJX_RESTART_FIELDS`)."""
 
   def reset(self, rng: jax.Array) -> State:
-    del rng  # deterministic, see the class docstring
-    ps = jax.tree.map(jnp.asarray, self._reset_ps)
+    ps = self._rest_state()
+    if self._reset_noise_scale > 0:
+      s = self._reset_noise_scale
+      dq = jax.random.uniform(rng, self._arm_qpos.shape, minval=-s, maxval=s)
+      ps = self._kinematics(ps.replace(qpos=ps.qpos.at[self._arm_qpos].add(dq)))
+      ps = ps.replace(mocap_pos=ps.xpos[self._gripper_body][None])
     return self._state(ps)
 
   def step(self, state: State, action: jax.Array) -> State:
@@ -215,11 +249,18 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     # Relative target from where the gripper is now (FetchReach's mocap_set_action), so nothing
     # accumulates; the un-normalised quat sum is normalised by mjx kinematics, as by MuJoCo.
     ps = ps.replace(
-        mocap_pos=(ps.xpos[self._gripper_body] + ACTION_SCALE * action[:3])[None],
-        mocap_quat=(ps.xquat[self._gripper_body] + _ROT_CTRL)[None],
+      mocap_pos=(ps.xpos[self._gripper_body] + ACTION_SCALE * action[:3])[None],
+      mocap_quat=(ps.xquat[self._gripper_body] + _ROT_CTRL)[None],
     )
     ps = self._physics(ps)
     return self._state(ps, state)
+
+  def _rest_state(self):
+    """The pipeline state at the reset constants (a constant on JAX; a forward pass on Warp)."""
+    if self.physics.impl == "jax":
+      return jax.tree.map(jnp.asarray, self._reset_ps)
+    rest = {k: getattr(self._reset_ps, k) for k in ("qpos", "qvel", "mocap_pos", "mocap_quat")}
+    return self._pipeline.forward(self.sys, self._pipeline.data.replace(**rest))
 
   def _weld_jdot_qdot(self, d) -> jax.Array:
     """J_dot @ qvel of the mocap weld's 6 constraint rows, (6,).
@@ -239,7 +280,7 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     q_inv = mjx_math.quat_inv(d.xquat[b])
     q_target = mjx_math.normalize(d.mocap_quat[0])
     rot = -0.25 * jnp.dot(w, w) * mjx_math.quat_mul(q_inv, q_target) - 0.5 * mjx_math.quat_mul(
-        mjx_math.quat_mul_axis(q_inv, alpha), q_target
+      mjx_math.quat_mul_axis(q_inv, alpha), q_target
     )
     return jnp.concatenate([-acc, rot[1:]])
 
@@ -262,13 +303,23 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     mj_forward before observing (and before the next step reads the gripper pose), so redo the
     kinematic part of that here; nothing else needs the solver. The brax fields (q, qd, x, xd,
     contact) are filled as brax's mjx pipeline does, once per env step instead of per substep.
+    On Warp: n_frames `mjx.step`s and a forward pass, as FetchReach's step.
     """
-    m = self.sys
+    if self.physics.impl == "warp":
+      return self._pipeline.forward(self.sys, self.pipeline_step(ps, ps.ctrl))
 
     def substep(d, _):
       return self._substep(d), None
 
     d = jax.lax.scan(substep, ps, (), self._n_frames)[0]
+    return self._kinematics(d)
+
+  def _kinematics(self, d):
+    """Positions and velocities of `d`'s qpos and qvel, and the brax fields (q, qd, x, xd,
+    contact) as brax's mjx pipeline fills them (on Warp: the whole forward pass)."""
+    if self.physics.impl == "warp":
+      return self._pipeline.forward(self.sys, d)
+    m = self.sys
     d = mjx.kinematics(m, d)
     d = mjx.com_pos(m, d)
     d = mjx.com_vel(m, d)
@@ -296,9 +347,10 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     distance = dists[nearest]
     obs = jnp.concatenate([grip, velp, goals.ravel(), rel.ravel()]).astype(jnp.float32)
     metrics = {
-        "distance": distance,
-        "nearest_goal": nearest.astype(jnp.float32),
-        "success": (distance < DISTANCE_THRESHOLD).astype(jnp.float32),
+      "distance": distance,
+      "nearest_goal": nearest.astype(jnp.float32),
+      "success": (distance < DISTANCE_THRESHOLD).astype(jnp.float32),
+      physics_impl.OVERFLOW_METRIC: physics_impl.overflowed(ps),
     }
     info = {"grip_pos": grip, "goals": goals}
     zero = jnp.zeros((), jnp.float32)
@@ -306,10 +358,10 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
       return State(ps, obs, -distance, zero, metrics, info)
     # Merge so keys that wrappers added to info/metrics survive.
     return prev.replace(
-        pipeline_state=ps,
-        obs=obs,
-        reward=-distance,
-        done=zero,
-        metrics={**prev.metrics, **metrics},
-        info={**prev.info, **info},
+      pipeline_state=ps,
+      obs=obs,
+      reward=-distance,
+      done=zero,
+      metrics={**prev.metrics, **metrics},
+      info={**prev.info, **info},
     )

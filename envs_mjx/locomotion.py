@@ -10,6 +10,10 @@ and a latent code can choose between them:
 
 The formulas are the pure functions `direction_forward_reward` and `speed_forward_reward`.
 
+`physics` picks the MJX implementation that steps them (`envs_mjx.physics`: JAX, Brax's pipeline,
+or MuJoCo Warp); every step also writes the `physics_overflow` metric (1.0 where a Warp step ran
+out of contact or constraint room, always 0.0 on JAX).
+
 Unlike Brax's originals, `reset` and `step` return states whose leaves have identical shapes,
 dtypes and weak types (reward, done and every metric are float32 scalars, never weakly-typed
 Python floats): the trainer feeds both to the same jitted functions and `lax.scan` carries, where a
@@ -25,7 +29,9 @@ from brax import math
 from brax.envs import ant, humanoid, walker2d
 from brax.envs.base import State
 
+from envs_mjx import physics as physics_impl
 from envs_mjx._shapes import ShapeObservationSize
+from envs_mjx.physics import Physics
 
 _F32 = jnp.float32
 
@@ -36,7 +42,7 @@ def _f32(x: Any) -> jax.Array:
 
 
 def direction_forward_reward(
-    pos_prev_xy: jax.Array, pos_xy: jax.Array, dt: float | jax.Array
+  pos_prev_xy: jax.Array, pos_xy: jax.Array, dt: float | jax.Array
 ) -> jax.Array:
   """AntDirection's forward reward: planar speed when moving away from the origin, else 0.
 
@@ -58,7 +64,7 @@ def direction_forward_reward(
 
 
 def speed_forward_reward(
-    x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array
+  x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array
 ) -> jax.Array:
   """Walker2dSpeed/HumanoidSpeed's forward reward: 1 if `x − x_prev > d_threshold` (strict), else 0.
 
@@ -99,11 +105,13 @@ class AntDirection(ShapeObservationSize, ant.Ant):
   """Observation entries holding the torso's (x, y) velocity (`qvel[:2]`): what
   `Config.posterior_obs_indices` gives Q' for a posterior on where the ant goes."""
 
-  def __init__(self, backend: str = "mjx", **kwargs: Any):
-    """`kwargs` go to `brax.envs.ant.Ant` (ctrl_cost_weight=0.5, healthy_reward=1.0,
-    terminate_when_unhealthy=True, healthy_z_range=(0.2, 1.0), reset_noise_scale=0.1,
+  def __init__(self, backend: str = "mjx", physics: Physics | str = "jax", **kwargs: Any):
+    """`physics`: the MJX implementation (`envs_mjx.physics`); `kwargs` go to
+    `brax.envs.ant.Ant` (ctrl_cost_weight=0.5, healthy_reward=1.0, terminate_when_unhealthy=True,
+    healthy_z_range=(0.2, 1.0), reset_noise_scale=0.1,
     exclude_current_positions_from_observation=True, n_frames=5, ...)."""
     super().__init__(backend=backend, **kwargs)
+    physics_impl.use_physics(self, physics)
 
   def reset(self, rng: jax.Array) -> State:
     """Brax's reset (uniform q noise, normal qd noise); `rng`: PRNG key. Returns a fresh state."""
@@ -127,16 +135,16 @@ class AntDirection(ShapeObservationSize, ant.Ant):
 
     reward = forward_reward + healthy_reward - ctrl_cost - contact_cost
     metrics = dict(
-        reward_forward=forward_reward,
-        reward_survive=healthy_reward,
-        reward_ctrl=-ctrl_cost,
-        reward_contact=-contact_cost,
-        x_position=ps.x.pos[0, 0],
-        y_position=ps.x.pos[0, 1],
-        distance_from_origin=math.safe_norm(ps.x.pos[0]),
-        x_velocity=velocity[0],
-        y_velocity=velocity[1],
-        forward_reward=forward_reward,
+      reward_forward=forward_reward,
+      reward_survive=healthy_reward,
+      reward_ctrl=-ctrl_cost,
+      reward_contact=-contact_cost,
+      x_position=ps.x.pos[0, 0],
+      y_position=ps.x.pos[0, 1],
+      distance_from_origin=math.safe_norm(ps.x.pos[0]),
+      x_velocity=velocity[0],
+      y_velocity=velocity[1],
+      forward_reward=forward_reward,
     )
     return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
 
@@ -182,24 +190,34 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   velocity_obs_indices = (8,)
   """Observation entry holding the torso's x velocity (`qvel[0]`)."""
 
-  def __init__(self, d_threshold: float = 0.005, backend: str = "mjx", fast_solver: bool = True,
-               **kwargs: Any):
+  def __init__(
+    self,
+    d_threshold: float = 0.005,
+    backend: str = "mjx",
+    fast_solver: bool = True,
+    physics: Physics | str = "jax",
+    **kwargs: Any,
+  ):
     """Args:
     d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
     backend: Brax physics backend.
     fast_solver: with `backend="mjx"`, Brax's MJX solver settings of Ant/Humanoid (see above).
+    physics: the MJX implementation (`envs_mjx.physics`).
     **kwargs: to `brax.envs.walker2d.Walker2d` (forward_reward_weight=1.0, ctrl_cost_weight=1e-3,
       healthy_reward=1.0, terminate_when_unhealthy=True, healthy_z_range=(0.8, 2.0),
       healthy_angle_range=(-1.0, 1.0), reset_noise_scale=5e-3, n_frames=4, ...).
     """
     super().__init__(backend=backend, **kwargs)
     if backend == "mjx" and fast_solver:
-      self.sys = self.sys.tree_replace({
+      self.sys = self.sys.tree_replace(
+        {
           "opt.solver": mujoco.mjtSolver.mjSOL_NEWTON,
           "opt.disableflags": mujoco.mjtDisableBit.mjDSBL_EULERDAMP,
           "opt.iterations": 1,
           "opt.ls_iterations": 4,
-      })
+        }
+      )
+    physics_impl.use_physics(self, physics)
     self._d_threshold = d_threshold
 
   @property
@@ -229,13 +247,13 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
 
     reward = forward_reward + healthy_reward - ctrl_cost
     metrics = dict(
-        reward_forward=forward_reward,
-        reward_ctrl=-ctrl_cost,
-        reward_healthy=healthy_reward,
-        x_position=x,
-        x_velocity=x_velocity,
-        forward_reward=forward_reward,
-        y_position=0.0,  # planar model: no y degree of freedom
+      reward_forward=forward_reward,
+      reward_ctrl=-ctrl_cost,
+      reward_healthy=healthy_reward,
+      x_position=x,
+      x_velocity=x_velocity,
+      forward_reward=forward_reward,
+      y_position=0.0,  # planar model: no y degree of freedom
     )
     return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
 
@@ -276,22 +294,25 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
   """Observation entry holding the torso's x velocity (`qvel[0]`, the free joint's)."""
 
   def __init__(
-      self,
-      d_threshold: float = 0.012,
-      forward_reward_weight: float = 1.0,
-      backend: str = "mjx",
-      **kwargs: Any,
+    self,
+    d_threshold: float = 0.012,
+    forward_reward_weight: float = 1.0,
+    backend: str = "mjx",
+    physics: Physics | str = "jax",
+    **kwargs: Any,
   ):
     """Args:
     d_threshold: per-step center-of-mass x displacement (m) above which the step pays the
       forward reward.
     forward_reward_weight: scale of the 0/1 forward reward (see the class docstring).
     backend: Brax physics backend.
+    physics: the MJX implementation (`envs_mjx.physics`).
     **kwargs: to `brax.envs.humanoid.Humanoid` (ctrl_cost_weight=0.1, healthy_reward=5.0,
       terminate_when_unhealthy=True, healthy_z_range=(1.0, 2.0), reset_noise_scale=1e-2,
       exclude_current_positions_from_observation=True, n_frames=5, ...).
     """
     super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
+    physics_impl.use_physics(self, physics)
     self._d_threshold = d_threshold
 
   @property
@@ -317,7 +338,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     com_after, *_ = self._com(ps)
     velocity = (com_after - com_before) / self.dt
     forward_reward = self._forward_reward_weight * speed_forward_reward(
-        com_before[0], com_after[0], self._d_threshold
+      com_before[0], com_after[0], self._d_threshold
     )
 
     z = ps.x.pos[0, 2]
@@ -328,52 +349,52 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
 
     reward = forward_reward + healthy_reward - ctrl_cost
     metrics = dict(
-        forward_reward=forward_reward,
-        reward_linvel=forward_reward,
-        reward_quadctrl=-ctrl_cost,
-        reward_alive=healthy_reward,
-        x_position=com_after[0],
-        y_position=com_after[1],
-        distance_from_origin=jnp.linalg.norm(com_after),
-        x_velocity=velocity[0],
-        y_velocity=velocity[1],
+      forward_reward=forward_reward,
+      reward_linvel=forward_reward,
+      reward_quadctrl=-ctrl_cost,
+      reward_alive=healthy_reward,
+      x_position=com_after[0],
+      y_position=com_after[1],
+      distance_from_origin=jnp.linalg.norm(com_after),
+      x_velocity=velocity[0],
+      y_velocity=velocity[1],
     )
     return _finish(state, ps, self._get_obs(ps, action), reward, done, metrics)
 
 
-# Metric names per env: reset zeroes exactly these and step writes exactly these, so both return the
-# same pytree structure.
+# Metric names per env (with `physics_overflow`, which `_finish` adds): reset zeroes exactly these
+# and step writes exactly these, so both return the same pytree structure.
 _ANT_METRICS = (
-    "reward_forward",
-    "reward_survive",
-    "reward_ctrl",
-    "reward_contact",
-    "x_position",
-    "y_position",
-    "distance_from_origin",
-    "x_velocity",
-    "y_velocity",
-    "forward_reward",
+  "reward_forward",
+  "reward_survive",
+  "reward_ctrl",
+  "reward_contact",
+  "x_position",
+  "y_position",
+  "distance_from_origin",
+  "x_velocity",
+  "y_velocity",
+  "forward_reward",
 )
 _WALKER_METRICS = (
-    "reward_forward",
-    "reward_ctrl",
-    "reward_healthy",
-    "x_position",
-    "x_velocity",
-    "forward_reward",
-    "y_position",
+  "reward_forward",
+  "reward_ctrl",
+  "reward_healthy",
+  "x_position",
+  "x_velocity",
+  "forward_reward",
+  "y_position",
 )
 _HUMANOID_METRICS = (
-    "forward_reward",
-    "reward_linvel",
-    "reward_quadctrl",
-    "reward_alive",
-    "x_position",
-    "y_position",
-    "distance_from_origin",
-    "x_velocity",
-    "y_velocity",
+  "forward_reward",
+  "reward_linvel",
+  "reward_quadctrl",
+  "reward_alive",
+  "x_position",
+  "y_position",
+  "distance_from_origin",
+  "x_velocity",
+  "y_velocity",
 )
 
 
@@ -391,19 +412,22 @@ def _healthy_and_done(env: Any, is_healthy: jax.Array) -> tuple[jax.Array, jax.A
 def _zero_metrics(state: State, names: tuple[str, ...]) -> State:
   """`state` with float32 reward/done and the metrics `names` (plus any others it had) zeroed."""
   zero = jnp.zeros((), _F32)
+  names = (*names, physics_impl.OVERFLOW_METRIC)
   metrics = {**jax.tree.map(_f32, state.metrics), **{k: zero for k in names}}
   return state.replace(reward=zero, done=zero, metrics=metrics)
 
 
 def _finish(
-    state: State, pipeline_state: Any, obs: jax.Array, reward: Any, done: Any, metrics: dict
+  state: State, pipeline_state: Any, obs: jax.Array, reward: Any, done: Any, metrics: dict
 ) -> State:
-  """The next state, every reward/done/metric cast to a float32 scalar.
+  """The next state, every reward/done/metric cast to a float32 scalar, with `physics_overflow`
+  added.
 
   Metrics not written by this step (e.g. added by a wrapper) are kept, as `dict.update` does in
   Brax.
   """
+  metrics = {**metrics, physics_impl.OVERFLOW_METRIC: physics_impl.overflowed(pipeline_state)}
   metrics = {**state.metrics, **{k: _f32(v) for k, v in metrics.items()}}
   return state.replace(
-      pipeline_state=pipeline_state, obs=obs, reward=_f32(reward), done=_f32(done), metrics=metrics
+    pipeline_state=pipeline_state, obs=obs, reward=_f32(reward), done=_f32(done), metrics=metrics
   )

@@ -1,5 +1,5 @@
-"""Shared command-line plumbing: every `Config` field as a flag, and the preset resolution
-used by `train.py` and `python -m inforl_jax.sweep`."""
+"""Command-line plumbing: every `Config` field as a flag, the preset resolution shared by
+`train.py` and `python -m inforl_jax.sweep`, and `train.py`'s `main`."""
 
 from __future__ import annotations
 
@@ -7,17 +7,29 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import sys
+
+import jax
+
+from envs_mjx.physics import IMPLEMENTATIONS
+from inforl_jax import checkpoint, config, parallel, training
+from inforl_jax.config import Config, ConfigError
+from inforl_jax.logger import err
+from inforl_jax.presets import POSTERIORS, config_for
 
 
 def _field_docs() -> dict[str, str]:
   """Attribute docstrings of Config's fields, read from its source (they are not kept at
   runtime)."""
-  from inforl_jax import config as config_mod
-  tree = ast.parse(inspect.getsource(config_mod.Config))
+  tree = ast.parse(inspect.getsource(config.Config))
   docs, body = {}, tree.body[0].body
   for node, nxt in zip(body, body[1:], strict=False):
-    if (isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr)
-        and isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str)):
+    if (
+      isinstance(node, ast.AnnAssign)
+      and isinstance(nxt, ast.Expr)
+      and isinstance(nxt.value, ast.Constant)
+      and isinstance(nxt.value.value, str)
+    ):
       docs[node.target.id] = " ".join(nxt.value.value.split())
   return docs
 
@@ -31,12 +43,19 @@ def _parse_bool(s: str) -> bool:
 
 
 def add_config_args(p: argparse.ArgumentParser) -> None:
-  """One `--field-name` flag per `Config` field, default None (= the env's preset)."""
-  from inforl_jax.config import Config
+  """One `--field-name` flag per `Config` field, default None (= the env's recipe), and
+  `--posterior {recipe,paper}`."""
+  p.add_argument(
+    "--posterior",
+    choices=POSTERIORS,
+    default="recipe",
+    help="recipe: the env's recipe (see the README's paper-vs-recipe table); paper: "
+    "the paper's Q'(s, a) on the whole observation and the action, and its reward",
+  )
   docs = _field_docs()
   for f in dataclasses.fields(Config):
     flag = "--" + f.name.replace("_", "-")
-    kw: dict = {"default": None, "dest": f.name, "help": docs.get(f.name, "") + f" (default: {f.default})"}
+    kw: dict = {"default": None, "dest": f.name}
     if f.type in ("bool", bool):
       kw["type"] = _parse_bool
       kw["metavar"] = "BOOL"
@@ -46,31 +65,79 @@ def add_config_args(p: argparse.ArgumentParser) -> None:
     else:
       kw["type"] = {"int": int, "float": float, "str": str}[f.type]
     if f.name == "latent":
-      kw["choices"] = ["auto", "continuous", "categorical"]
+      kw["choices"] = ["auto", *config.LATENT_TYPES]
     if f.name == "device":
       kw["choices"] = ["auto", "gpu", "cpu"]
-    p.add_argument(flag, **{k: v for k, v in kw.items() if k != "help"}, help=kw["help"].replace("%", "%%"))
+    if f.name == "physics":
+      kw["choices"] = list(IMPLEMENTATIONS)
+    text = docs.get(f.name, "") + f" (default: {f.default})"
+    p.add_argument(flag, **kw, help=text.replace("%", "%%"))
 
 
-def config_from_args(args: argparse.Namespace):
-  """The resolved config of the flags that were given over the env's preset for this device;
-  prints which preset applies."""
-  import jax
-
-  import inforl_jax
-  user = {f.name: (tuple(getattr(args, f.name)) if isinstance(getattr(args, f.name), list)
-                   else getattr(args, f.name))
-          for f in dataclasses.fields(inforl_jax.Config) if getattr(args, f.name) is not None}
-  env = user.pop("env", inforl_jax.Config.env)
-  backend = inforl_jax.select_device(user.get("device", "auto"))
-  # `device` is both config_for's preset selector and a Config field: pass it once, as the field.
-  device = user.pop("device", None)
-  cfg = inforl_jax.config_for(env, backend, **user)
-  cfg = (cfg if device is None else cfg.replace(device=device)).resolved()
-  if backend == "cpu":
-    print(f"no GPU: using the reduced CPU preset for {env} ({cfg.num_envs} envs, "
-          f"{cfg.total_steps:,} steps; pass --num-envs/--total-steps to change it)", flush=True)
-  else:
-    print(f"device: {jax.devices()[0].device_kind} x{jax.device_count()}; {env}, "
-          f"{cfg.num_envs} envs, {cfg.total_steps:,} steps", flush=True)
+def config_from_args(args: argparse.Namespace) -> Config:
+  """The resolved config of the flags that were given over the env's recipe (`--posterior`);
+  prints the device and the budget."""
+  user = {
+    f.name: (tuple(v) if isinstance(v, list) else v)
+    for f in dataclasses.fields(Config)
+    if (v := getattr(args, f.name)) is not None
+  }
+  env = user.pop("env", Config.env)
+  cfg = config_for(env, args.posterior, **user).resolved()
+  parallel.select_device(cfg.device)
+  print(
+    f"{env} ({args.posterior} posterior): {cfg.num_envs} envs, {cfg.total_steps:,} steps, "
+    f"lambda {cfg.posterior_weight:g}, on {jax.devices()[0].device_kind} x{jax.device_count()}",
+    flush=True,
+  )
   return cfg
+
+
+def train_parser() -> argparse.ArgumentParser:
+  p = argparse.ArgumentParser(
+    prog="train.py",
+    description="Train InfoRL (PPO + latent code + posterior reward) on an "
+    "MJX env. Flags you don't give take the env's preset for this device.",
+  )
+  add_config_args(p)
+  p.add_argument(
+    "--resume",
+    metavar="RUN_DIR",
+    default=None,
+    help="continue RUN_DIR from its last checkpoint (its config.json is used; "
+    "only --num-devices may change, e.g. to resume on fewer GPUs, and "
+    "--total-steps, to train a run on to a larger budget)",
+  )
+  p.add_argument("--no-eval", action="store_true", help="skip the evaluation at the end")
+  p.add_argument("--quiet", action="store_true", help="no progress lines")
+  return p
+
+
+def train_main(argv=None) -> int:
+  """`python train.py ...`: exit code 0, or 2 with one `error:` line for bad input."""
+  args = train_parser().parse_args(argv)
+  if args.device == "cpu":
+    jax.config.update("jax_platforms", "cpu")  # before the first computation starts a backend
+  parallel.initialize_distributed()  # a multi-host job, if the environment describes one
+  try:
+    if args.resume:
+      training.train(
+        resume=args.resume,
+        quiet=args.quiet,
+        evaluate=not args.no_eval,
+        num_devices=args.num_devices,
+        total_steps=args.total_steps,
+      )
+    else:
+      training.train(config_from_args(args), quiet=args.quiet, evaluate=not args.no_eval)
+  except (ConfigError, checkpoint.CheckpointError) as e:
+    err(str(e))
+    return 2
+  except KeyboardInterrupt:
+    err("interrupted; checkpoints written so far are kept (continue with --resume RUN_DIR)")
+    return 130
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(train_main())

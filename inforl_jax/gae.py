@@ -6,9 +6,15 @@ import jax
 import jax.numpy as jnp
 
 
-def compute_gae(rewards: jax.Array, values: jax.Array, next_values: jax.Array,
-                termination: jax.Array, truncation: jax.Array, discount: float,
-                gae_lambda: float) -> tuple[jax.Array, jax.Array]:
+def compute_gae(
+  rewards: jax.Array,
+  values: jax.Array,
+  next_values: jax.Array,
+  termination: jax.Array,
+  truncation: jax.Array,
+  discount: float,
+  gae_lambda: float,
+) -> tuple[jax.Array, jax.Array]:
   """Advantages and value targets, all `[T, B]`.
 
   Args:

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
+import shutil
 import sys
 import time
 
 import numpy as np
+from tensorboardX import SummaryWriter
+
+from inforl_jax import rundir
 
 
 def _fmt_count(n: float) -> str:
@@ -26,48 +29,58 @@ def _fmt_time(s: float) -> str:
 
 
 class RunLogger:
-  """Appends one row per logged chunk to `metrics.jsonl` (flushed) and TensorBoard."""
+  """Appends one row per logged chunk to a run's `metrics.jsonl` (flushed) and TensorBoard.
 
-  def __init__(self, run_dir: str, quiet: bool = False):
+  A run that starts at `iteration` (resumed from that checkpoint) first drops the rows written
+  after it, which a run killed between a log row and its next checkpoint leaves behind, and
+  rebuilds TensorBoard's events from the rows kept, so both hold each iteration once."""
+
+  def __init__(self, run_dir: str, quiet: bool = False, iteration: int = 0):
     self.quiet = quiet
-    self._jsonl = open(os.path.join(run_dir, "metrics.jsonl"), "a")
-    try:
-      from tensorboardX import SummaryWriter
-      self._tb = SummaryWriter(os.path.join(run_dir, "tb"))
-    except ImportError:  # tensorboardX is a dependency, but don't die on logging alone
-      self._tb = None
+    kept = rundir.cut_metrics(run_dir, iteration)
+    shutil.rmtree(rundir.tensorboard_dir(run_dir), ignore_errors=True)
+    self._jsonl = open(rundir.metrics_path(run_dir), "a")
+    self._tb = SummaryWriter(rundir.tensorboard_dir(run_dir))
+    for row in kept:
+      self._scalars(row)
     self._t0 = time.time()
 
+  def _scalars(self, row: dict) -> None:
+    for k, v in row.items():
+      if isinstance(v, int | float) and k != "env_steps":
+        self._tb.add_scalar(k, v, row["env_steps"])
+    self._tb.flush()
+
   def log(self, row: dict, total_steps: int) -> None:
-    row = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+    row = {
+      k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()
+    }
     self._jsonl.write(json.dumps(row) + "\n")
     self._jsonl.flush()
+    self._scalars(row)
     step = row["env_steps"]
-    if self._tb is not None:
-      for k, v in row.items():
-        if isinstance(v, int | float) and k != "env_steps":
-          self._tb.add_scalar(k, v, step)
-      self._tb.flush()
     if not self.quiet:
       sps = row.get("steps_per_second") or float("nan")
       # The first chunk's rate includes compilation; an ETA from it would be far off.
       first = row.get("includes_compile", False)
       eta = (total_steps - step) / sps if sps > 0 and not first else float("nan")
       ret = row.get("episode_return")
-      parts = [f"it {row['iteration']}", f"steps {_fmt_count(step)}/{_fmt_count(total_steps)}",
-               f"{_fmt_count(sps)} steps/s" + (" (incl. compile)" if first else ""),
-               f"return {ret:.1f}" if ret is not None else "return -",
-               f"post loss {row.get('posterior_loss', float('nan')):.4f}",
-               f"acc {row.get('posterior_accuracy_rollout', float('nan')):.3f}",
-               f"ETA {_fmt_time(eta)}"]
+      parts = [
+        f"it {row['iteration']}",
+        f"steps {_fmt_count(step)}/{_fmt_count(total_steps)}",
+        f"{_fmt_count(sps)} steps/s" + (" (incl. compile)" if first else ""),
+        f"return {ret:.1f}" if ret is not None else "return -",
+        f"post loss {row.get('posterior_loss', float('nan')):.4f}",
+        f"acc {row.get('posterior_accuracy_rollout', float('nan')):.3f}",
+        f"ETA {_fmt_time(eta)}",
+      ]
       if row.get("nan_resets"):
         parts.append(f"NaN resets {row['nan_resets']:.0f}")
       print(" | ".join(parts), flush=True)
 
   def close(self) -> None:
     self._jsonl.close()
-    if self._tb is not None:
-      self._tb.close()
+    self._tb.close()
 
 
 def chunk_row(metrics: dict, iteration: int, env_steps: int, sps: float) -> dict:

@@ -30,8 +30,11 @@ class MLP(nn.Module):
       x = nn.swish(nn.Dense(h, kernel_init=nn.initializers.lecun_uniform(), dtype=self.dtype)(x))
     # A small last layer keeps the initial policy near zero mean so early episodes are not
     # dominated by saturated (|tanh| ~ 1) actions.
-    out = nn.Dense(self.out, kernel_init=nn.initializers.variance_scaling(
-        self.final_scale, "fan_in", "uniform"), dtype=self.dtype)(x)
+    out = nn.Dense(
+      self.out,
+      kernel_init=nn.initializers.variance_scaling(self.final_scale, "fan_in", "uniform"),
+      dtype=self.dtype,
+    )(x)
     return out.astype(jnp.float32)  # log-probs, ratios and losses in float32 whatever the dtype
 
 
@@ -40,6 +43,7 @@ class _PositiveDense(nn.Module):
   mean of its inputs, so that the pre-activations stay O(1) at any width and the layer is
   increasing. theta ~ N(0, 1/n), the scale of a plain layer's weights, so that an Adam step
   changes the weights as much, relative to their size, as it changes a plain layer's."""
+
   features: int
   bias_range: float
   dtype: str = "float32"
@@ -47,11 +51,12 @@ class _PositiveDense(nn.Module):
   @nn.compact
   def __call__(self, x: jax.Array) -> jax.Array:
     n = x.shape[-1]
-    theta = self.param("theta", nn.initializers.normal(n ** -0.5), (n, self.features))
+    theta = self.param("theta", nn.initializers.normal(n**-0.5), (n, self.features))
     r = self.bias_range
-    b = self.param("bias", lambda key, shape: jax.random.uniform(key, shape) * (2 * r) - r,
-                   (self.features,))
-    w = jax.nn.softplus(theta * n ** 0.5) / n
+    b = self.param(
+      "bias", lambda key, shape: jax.random.uniform(key, shape) * (2 * r) - r, (self.features,)
+    )
+    w = jax.nn.softplus(theta * n**0.5) / n
     return jnp.dot(x.astype(self.dtype), w.astype(self.dtype)) + b.astype(self.dtype)
 
 
@@ -61,6 +66,7 @@ class MonotoneMLP(nn.Module):
   shifted tanh steps approximate any increasing function of one input; the first layer's
   biases spread those steps over the inputs' range (+-3: a normalized entry, or a velocity in
   m/s)."""
+
   hidden: Sequence[int]
   out: int
   dtype: str = "float32"
@@ -124,18 +130,30 @@ class Networks:
     return self.posterior.apply(post_params, self._posterior_in(obs, action))
 
 
-def make_networks(obs_size: int, action_size: int, code_size: int, posterior_size: int,
-                  policy_hidden=(256, 256), value_hidden=(256, 256),
-                  posterior_hidden=(256, 256), dtype: str = "float32",
-                  posterior_obs_indices=(), posterior_action: bool = True,
-                  posterior_monotone: bool = False) -> Networks:
+def make_networks(
+  obs_size: int,
+  action_size: int,
+  code_size: int,
+  posterior_size: int,
+  policy_hidden=(256, 256),
+  value_hidden=(256, 256),
+  posterior_hidden=(256, 256),
+  dtype: str = "float32",
+  posterior_obs_indices=(),
+  posterior_action: bool = True,
+  posterior_monotone: bool = False,
+) -> Networks:
   posterior_net = MonotoneMLP if posterior_monotone else MLP
   return Networks(
-      policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
-      value=MLP(tuple(value_hidden), 1, dtype=dtype),
-      posterior=posterior_net(tuple(posterior_hidden), posterior_size, dtype=dtype),
-      obs_size=obs_size, code_size=code_size, action_size=action_size,
-      posterior_obs_indices=tuple(posterior_obs_indices), posterior_action=posterior_action)
+    policy=MLP(tuple(policy_hidden), 2 * action_size, final_scale=0.01, dtype=dtype),
+    value=MLP(tuple(value_hidden), 1, dtype=dtype),
+    posterior=posterior_net(tuple(posterior_hidden), posterior_size, dtype=dtype),
+    obs_size=obs_size,
+    code_size=code_size,
+    action_size=action_size,
+    posterior_obs_indices=tuple(posterior_obs_indices),
+    posterior_action=posterior_action,
+  )
 
 
 # --- tanh-squashed Gaussian ---------------------------------------------------------------

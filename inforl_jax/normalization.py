@@ -29,7 +29,9 @@ def init_stats(obs_size: int) -> RunningStats:
   return RunningStats(count=jnp.zeros((), jnp.float32), mean=z, m2=z)
 
 
-def update_stats(stats: RunningStats, batch: jax.Array, mask: jax.Array | None = None) -> RunningStats:
+def update_stats(
+  stats: RunningStats, batch: jax.Array, mask: jax.Array | None = None
+) -> RunningStats:
   """Folds `batch [..., obs_size]` into `stats` (Chan et al. parallel combination); entries
   where `mask [...]` is 0 are left out."""
   x = batch.reshape(-1, batch.shape[-1])

@@ -44,11 +44,27 @@ def initialize_distributed() -> bool:
     return False
   kw = {}
   if os.environ.get("JAX_COORDINATOR_ADDRESS"):
-    kw = {"coordinator_address": os.environ["JAX_COORDINATOR_ADDRESS"],
-          "num_processes": int(os.environ["JAX_NUM_PROCESSES"]),
-          "process_id": int(os.environ["JAX_PROCESS_ID"])}
+    kw = {
+      "coordinator_address": os.environ["JAX_COORDINATOR_ADDRESS"],
+      "num_processes": int(os.environ["JAX_NUM_PROCESSES"]),
+      "process_id": int(os.environ["JAX_PROCESS_ID"]),
+    }
   jax.distributed.initialize(**kw)  # without arguments: SLURM / Open MPI auto-detection
   return True
+
+
+def select_device(device: str) -> str:
+  """Checks the requested device ('auto', 'gpu', 'cpu') against what jax sees; returns 'gpu'
+  or 'cpu'."""
+  backend = jax.default_backend()
+  if device == "gpu" and backend != "gpu":
+    raise ConfigError(
+      "--device gpu but jax sees no GPU: install the CUDA build "
+      "(pip install -e '.[cuda]') or use --device cpu"
+    )
+  if device == "cpu" and backend != "cpu":
+    raise ConfigError("--device cpu must be chosen before jax starts: set JAX_PLATFORMS=cpu")
+  return "gpu" if backend == "gpu" else "cpu"
 
 
 def is_main_process() -> bool:
@@ -61,8 +77,10 @@ def resolve_num_devices(requested: int) -> int:
   what jax sees."""
   available = jax.device_count()
   if requested > available:
-    raise ConfigError(f"num_devices {requested} but jax sees {available} device(s) "
-                     f"({jax.default_backend()}): use --num-devices {available} or fewer")
+    raise ConfigError(
+      f"num_devices {requested} but jax sees {available} device(s) "
+      f"({jax.default_backend()}): use --num-devices {available} or fewer"
+    )
   return requested or available
 
 
@@ -83,17 +101,21 @@ class DataParallel:
 
   def constrain(self, tree, axis: int = 0):
     """Inside jit: splits axis `axis` of every array leaf over the devices."""
+
     def one(x):
       if not hasattr(x, "ndim") or x.ndim <= axis:
         return x
       return jax.lax.with_sharding_constraint(x, self.batch_sharding(x.ndim, axis))
+
     return jax.tree.map(one, tree)
 
   def state_shardings(self, ts, lead: int = 0):
-    """Shardings for a `TrainState` (or its abstract shape): the env state's batch axis (after
+    """Shardings for a `LearnerState` (or its abstract shape): the env state's batch axis (after
     `lead` grid axes) split, everything else replicated."""
+
     def env_leaf(x):
       return self.batch_sharding(x.ndim, lead) if x.ndim > lead else self.replicated
+
     rep = jax.tree.map(lambda _: self.replicated, ts.replace(env_state=()))
     return rep.replace(env_state=jax.tree.map(env_leaf, ts.env_state))
 
@@ -106,7 +128,9 @@ def make_parallel(num_devices: int, num_envs: int, batch_size: int) -> DataParal
     return None
   for name, v in (("num_envs", num_envs), ("batch_size", batch_size)):
     if v % n:
-      raise ConfigError(f"{name} ({v}) must be a multiple of the device count ({n}) for data "
-                       f"parallelism: change --{name.replace('_', '-')} or pin one device "
-                       f"with --num-devices 1")
+      raise ConfigError(
+        f"{name} ({v}) must be a multiple of the device count ({n}) for data "
+        f"parallelism: change --{name.replace('_', '-')} or pin one device "
+        f"with --num-devices 1"
+      )
   return DataParallel(n)

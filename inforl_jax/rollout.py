@@ -9,7 +9,7 @@ import jax.numpy as jnp
 from brax.envs.base import State
 from flax import struct
 
-from inforl_jax.envs import StepOutput, TrainingEnv
+from inforl_jax.wrapper import StepOutput, TrainingEnv
 
 
 @struct.dataclass
@@ -42,8 +42,15 @@ class Transition:
 ActFn = Callable[[jax.Array, jax.Array, jax.Array], tuple[jax.Array, jax.Array, jax.Array]]
 
 
-def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array, length: int,
-           pool: State, split: Callable = lambda tree: tree) -> tuple[State, Transition]:
+def unroll(
+  env: TrainingEnv,
+  state: State,
+  act: ActFn,
+  key: jax.Array,
+  length: int,
+  pool: State,
+  split: Callable = lambda tree: tree,
+) -> tuple[State, Transition]:
   """Steps all envs `length` times with `act`; returns the final state and `[T, B]` data.
 
   Slots whose episode ends restart from the same slot of `pool` (fresh reset states, see
@@ -63,11 +70,21 @@ def unroll(env: TrainingEnv, state: State, act: ActFn, key: jax.Array, length: i
 
 
 def _transition(obs, code, raw_action, action, log_prob, out: StepOutput) -> Transition:
-  return Transition(obs=obs, code=code, raw_action=raw_action, action=action,
-                    log_prob=log_prob, reward=out.reward, termination=out.termination,
-                    truncation=out.truncation, next_obs=out.next_obs,
-                    episode_return=out.episode_return, episode_length=out.episode_length,
-                    nan=out.nan, metrics=out.metrics)
+  return Transition(
+    obs=obs,
+    code=code,
+    raw_action=raw_action,
+    action=action,
+    log_prob=log_prob,
+    reward=out.reward,
+    termination=out.termination,
+    truncation=out.truncation,
+    next_obs=out.next_obs,
+    episode_return=out.episode_return,
+    episode_length=out.episode_length,
+    nan=out.nan,
+    metrics=out.metrics,
+  )
 
 
 def finished_episode_stats(data: Transition) -> dict[str, jax.Array]:
@@ -75,6 +92,8 @@ def finished_episode_stats(data: Transition) -> dict[str, jax.Array]:
   done = jnp.maximum(data.termination, data.truncation)
   n = jnp.sum(done)
   mean = lambda x: jnp.where(n > 0, jnp.sum(x * done) / jnp.maximum(n, 1.0), jnp.nan)  # noqa: E731
-  return {"episode_return": mean(data.episode_return),
-          "episode_length": mean(data.episode_length),
-          "episodes": n}
+  return {
+    "episode_return": mean(data.episode_return),
+    "episode_length": mean(data.episode_length),
+    "episodes": n,
+  }

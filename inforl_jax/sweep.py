@@ -22,48 +22,58 @@ A sweep stopped by SIGTERM (a time limit) continues as one program again:
 
 from __future__ import annotations
 
+import argparse
 import csv
+import dataclasses
 import itertools
 import json
 import math
 import os
+import sys
 import time
 from collections.abc import Iterable, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from matplotlib.figure import Figure
 
-from inforl_jax import checkpoint, parallel
+from inforl_jax import checkpoint, cli, evaluation, parallel, rundir
 from inforl_jax.config import Config, ConfigError
+from inforl_jax.learner import Hyper, Learner, make_learner
+from inforl_jax.logger import err
 from inforl_jax.training import (
   chunk_iterations,
   host_loop,
-  make_learner,
   resumable,
   run_keys,
-  select_device,
   warm_start,
-  write_config,
-  write_warm_start,
+  warm_start_record,
 )
-from inforl_jax.update import Hyper, Learner
 
 SWEPT = ("posterior_weight", "learning_rate", "posterior_learning_rate", "entropy_cost")
 """Config fields a sweep may vary besides the seed (the traced fields of `Hyper`)."""
 
-_SHORT = {"seed": "s", "posterior_weight": "pw", "learning_rate": "lr",
-          "posterior_learning_rate": "plr", "entropy_cost": "ent"}
+_SHORT = {
+  "seed": "s",
+  "posterior_weight": "pw",
+  "learning_rate": "lr",
+  "posterior_learning_rate": "plr",
+  "entropy_cost": "ent",
+}
 
 
-def grid_points(config: Config, seeds: Iterable[int], **values: Sequence[float] | None
-                ) -> list[Config]:
+def grid_points(
+  config: Config, seeds: Iterable[int], **values: Sequence[float] | None
+) -> list[Config]:
   """The grid as one config per point: seeds outermost, then the fields in `SWEPT` order."""
   unknown = set(values) - set(SWEPT)
   if unknown:
-    raise ConfigError(f"cannot sweep {sorted(unknown)}: sweepable fields are seeds and "
-                      f"{', '.join(SWEPT)} (others change the compiled program: run them "
-                      f"separately)")
+    raise ConfigError(
+      f"cannot sweep {sorted(unknown)}: sweepable fields are seeds and "
+      f"{', '.join(SWEPT)} (others change the compiled program: run them "
+      f"separately)"
+    )
   axes = {"seed": [int(s) for s in seeds]}
   for name in SWEPT:
     v = values.get(name)
@@ -72,8 +82,10 @@ def grid_points(config: Config, seeds: Iterable[int], **values: Sequence[float] 
   for name, v in axes.items():
     if not v:
       raise ConfigError(f"sweep over {name}: empty list of values")
-  points = [config.replace(**dict(zip(axes, combo, strict=True)))
-            for combo in itertools.product(*axes.values())]
+  points = [
+    config.replace(**dict(zip(axes, combo, strict=True)))
+    for combo in itertools.product(*axes.values())
+  ]
   for p in points:
     p.validate()
   return points
@@ -100,14 +112,21 @@ def program_bytes(compiled) -> float | None:
     return None
 
 
-def sweep(config: Config, *, seeds: Iterable[int] = (0,),
-          posterior_weight: Sequence[float] | None = None,
-          learning_rate: Sequence[float] | None = None,
-          posterior_learning_rate: Sequence[float] | None = None,
-          entropy_cost: Sequence[float] | None = None,
-          out: str | None = None, name: str = "", max_parallel: int = 0,
-          memory_fraction: float = 0.8, evaluate: bool = False,
-          quiet: bool = False) -> list[dict]:
+def sweep(
+  config: Config,
+  *,
+  seeds: Iterable[int] = (0,),
+  posterior_weight: Sequence[float] | None = None,
+  learning_rate: Sequence[float] | None = None,
+  posterior_learning_rate: Sequence[float] | None = None,
+  entropy_cost: Sequence[float] | None = None,
+  out: str | None = None,
+  name: str = "",
+  max_parallel: int = 0,
+  memory_fraction: float = 0.8,
+  evaluate: bool = False,
+  quiet: bool = False,
+) -> list[dict]:
   """Trains every point of the grid; returns one row per point (the sweep table).
 
   `max_parallel` caps the points trained at once (0 = as many as fit in `memory_fraction` of
@@ -118,25 +137,81 @@ def sweep(config: Config, *, seeds: Iterable[int] = (0,),
   A sweep stopped early (SIGTERM) continues with `resume_sweep`.
   """
   base = config.resolved()
-  select_device(base.device)
-  points = grid_points(base, seeds, posterior_weight=posterior_weight,
-                       learning_rate=learning_rate,
-                       posterior_learning_rate=posterior_learning_rate, entropy_cost=entropy_cost)
-  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
-  sweep_dir = os.path.join(out or base.out, name or f"{base.env}-sweep-{time.strftime('%Y%m%d-%H%M%S')}")
+  points = grid_points(
+    base,
+    seeds,
+    posterior_weight=posterior_weight,
+    learning_rate=learning_rate,
+    posterior_learning_rate=posterior_learning_rate,
+    entropy_cost=entropy_cost,
+  )
+  sweep_dir = os.path.join(
+    out or base.out, name or f"{base.env}-sweep-{time.strftime('%Y%m%d-%H%M%S')}"
+  )
+  return sweep_points(
+    points,
+    sweep_dir,
+    max_parallel=max_parallel,
+    memory_fraction=memory_fraction,
+    evaluate=evaluate,
+    quiet=quiet,
+  )
+
+
+def sweep_points(
+  points: Sequence[Config],
+  sweep_dir: str,
+  *,
+  max_parallel: int = 0,
+  memory_fraction: float = 0.8,
+  evaluate: bool = False,
+  quiet: bool = False,
+) -> list[dict]:
+  """Trains `points`, configs that differ only in the seed and the fields of `SWEPT` (any set
+  of them, not only a grid), as one vmapped program into `sweep_dir/<point name>/`; returns the
+  sweep table (see `sweep`)."""
+  points = [p.resolved() for p in points]
+  _check_one_program(points, sweep_dir)
+  base = points[0]
+  parallel.select_device(base.device)
   if os.path.exists(os.path.join(sweep_dir, "sweep.json")):
     raise ConfigError(f"{sweep_dir} already holds a sweep: pick another name")
+  varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
   run_dirs = [os.path.join(sweep_dir, point_name(p, varying)) for p in points]
   if len(set(run_dirs)) != len(run_dirs):
     raise ConfigError("the grid has repeated points (a value listed twice)")
-  return _train_points(base, points, run_dirs, varying, sweep_dir, resumed_at=None,
-                       max_parallel=max_parallel, memory_fraction=memory_fraction,
-                       evaluate=evaluate, quiet=quiet)
+  return _train_points(
+    base,
+    points,
+    run_dirs,
+    varying,
+    sweep_dir,
+    resumed_at=None,
+    max_parallel=max_parallel,
+    memory_fraction=memory_fraction,
+    evaluate=evaluate,
+    quiet=quiet,
+  )
 
 
-def resume_sweep(sweep_dir: str, *, total_steps: int | None = None, max_parallel: int = 0,
-                 memory_fraction: float = 0.8, evaluate: bool = False,
-                 quiet: bool = False) -> list[dict]:
+def _check_one_program(points: Sequence[Config], where: str) -> None:
+  swept = ("seed", *SWEPT)
+  if len({p.replace(**{k: getattr(points[0], k) for k in swept}) for p in points}) > 1:
+    raise ConfigError(
+      f"{where}: the points differ in more than {', '.join(swept)}, so they cannot share one "
+      f"program; train them one by one with train.py"
+    )
+
+
+def resume_sweep(
+  sweep_dir: str,
+  *,
+  total_steps: int | None = None,
+  max_parallel: int = 0,
+  memory_fraction: float = 0.8,
+  evaluate: bool = False,
+  quiet: bool = False,
+) -> list[dict]:
   """Continues every point of a sweep directory from its last checkpoint, trained together as in
   `sweep` (one vmapped program), to the saved budget or `total_steps`; returns the sweep table.
 
@@ -147,52 +222,87 @@ def resume_sweep(sweep_dir: str, *, total_steps: int | None = None, max_parallel
   """
   if not os.path.isdir(sweep_dir):
     raise ConfigError(f"--resume {sweep_dir}: no such directory")
-  run_dirs = sorted(os.path.join(sweep_dir, d) for d in os.listdir(sweep_dir)
-                    if os.path.isfile(os.path.join(sweep_dir, d, "config.json")))
+  run_dirs = sorted(
+    os.path.join(sweep_dir, d)
+    for d in os.listdir(sweep_dir)
+    if rundir.is_run_dir(os.path.join(sweep_dir, d))
+  )
   if not run_dirs:
-    raise ConfigError(f"--resume {sweep_dir}: no point directories (with config.json) there, "
-                      f"so not a sweep directory")
+    raise ConfigError(
+      f"--resume {sweep_dir}: no point directories (with config.json) there, "
+      f"so not a sweep directory"
+    )
   # Every point is checked as `train(resume=...)` checks a run; nothing is written until all pass.
-  points, iterations, changed = zip(*(resumable(d, total_steps=total_steps) for d in run_dirs),
-                                    strict=True)
-  swept = ("seed", *SWEPT)
-  if len({p.replace(**{k: getattr(points[0], k) for k in swept}) for p in points}) > 1:
-    raise ConfigError(f"--resume {sweep_dir}: its points differ in more than {', '.join(swept)}, "
-                      f"so they cannot share one program; resume them one by one with "
-                      f"train.py --resume")
+  points, iterations, changed = zip(
+    *(resumable(d, total_steps=total_steps) for d in run_dirs), strict=True
+  )
+  _check_one_program(points, f"--resume {sweep_dir}")
   if len(set(iterations)) > 1:
     at = ", ".join(f"{os.path.basename(d)} {i}" for d, i in zip(run_dirs, iterations, strict=True))
-    raise ConfigError(f"the points stand at different iterations ({at}), so they cannot be "
-                      f"resumed as one program; resume them one by one with train.py --resume")
+    raise ConfigError(
+      f"the points stand at different iterations ({at}), so they cannot be "
+      f"resumed as one program; resume them one by one with train.py --resume"
+    )
   for d, p, c in zip(run_dirs, points, changed, strict=True):
     if c:
-      write_config(d, p)
+      rundir.write_config(d, p)
   varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
   base = points[0]
-  select_device(base.device)
-  return _train_points(base, list(points), run_dirs, varying, sweep_dir, resumed_at=iterations[0],
-                       max_parallel=max_parallel, memory_fraction=memory_fraction,
-                       evaluate=evaluate, quiet=quiet)
+  parallel.select_device(base.device)
+  return _train_points(
+    base,
+    list(points),
+    run_dirs,
+    varying,
+    sweep_dir,
+    resumed_at=iterations[0],
+    max_parallel=max_parallel,
+    memory_fraction=memory_fraction,
+    evaluate=evaluate,
+    quiet=quiet,
+  )
 
 
-def _train_points(base: Config, points: list[Config], run_dirs: list[str], varying: list[str],
-                  sweep_dir: str, *, resumed_at: int | None, max_parallel: int,
-                  memory_fraction: float, evaluate: bool, quiet: bool) -> list[dict]:
+def _train_points(
+  base: Config,
+  points: list[Config],
+  run_dirs: list[str],
+  varying: list[str],
+  sweep_dir: str,
+  *,
+  resumed_at: int | None,
+  max_parallel: int,
+  memory_fraction: float,
+  evaluate: bool,
+  quiet: bool,
+) -> list[dict]:
   """Trains `points` (configs of `base`'s shape) in groups that fit, from fresh initial states or
   (`resumed_at`: the iteration) from each point's checkpoint; writes the sweep table."""
-  learner = make_learner(base)
+  learners: dict[int, Learner] = {}
+
+  def learner_for(g: int) -> Learner:
+    """The learner of a group of `g` points (Warp: room for their g * num_envs worlds)."""
+    key = g if base.physics == "warp" else 0
+    if key not in learners:
+      learners[key] = make_learner(base, worlds=g * base.num_envs)
+    return learners[key]
+
+  g = min(len(points), max_parallel or len(points))  # the largest group, cut below if need be
+  learner = learner_for(g)
   # A bad source fails here, before the group is compiled.
-  source, warm = (warm_start(base) if resumed_at is None and base.init_from else (None, None))
+  source, warm = warm_start(base) if resumed_at is None and base.init_from else (None, None)
   par = learner.parallel
   chunk = chunk_iterations(base)
 
-  def init(key_init):
-    return jax.vmap(learner.init)(key_init)
-
-  def step(ts, key_loop, hyper):
-    return jax.vmap(lambda t, k, h: learner.run(t, k, h, chunk))(ts, key_loop, hyper)
-
   def compiled_for(g: int):
+    learner = learner_for(g)
+
+    def init(key_init):
+      return jax.vmap(learner.init)(key_init)
+
+    def step(ts, key_loop, hyper):
+      return jax.vmap(lambda t, k, h: learner.run(t, k, h, chunk))(ts, key_loop, hyper)
+
     keys = jax.ShapeDtypeStruct((g, *jax.random.PRNGKey(0).shape), jnp.uint32)
     abstract = jax.eval_shape(init, keys)
     hyper = jax.eval_shape(lambda: _stack([Hyper.from_config(base)] * g))
@@ -200,8 +310,10 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     sh = None
     if par is not None:
       sh = par.state_shardings(abstract, lead=1)
-      kw = {"in_shardings": (sh, par.replicated, par.replicated),
-            "out_shardings": (sh, par.replicated)}
+      kw = {
+        "in_shardings": (sh, par.replicated, par.replicated),
+        "out_shardings": (sh, par.replicated),
+      }
       init_fn = jax.jit(init, out_shardings=sh)
     else:
       init_fn = jax.jit(init)
@@ -211,17 +323,21 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     """The group's points as checkpointed, with fresh env batches drawn as `train` does on
     resume."""
     template = jax.eval_shape(learner.init, jax.random.PRNGKey(0))
-    states = [checkpoint.restore(os.path.join(run_dirs[i], "checkpoints"), template,
-                                 step=resumed_at).replace(env_state=()) for i in padded]
+    states = [
+      checkpoint.restore(rundir.checkpoints(run_dirs[i]), template, step=resumed_at).replace(
+        env_state=()
+      )
+      for i in padded
+    ]
     ts = jax.tree.map(lambda *x: jnp.stack(x), *states)
-    key_env = jnp.stack([jax.random.fold_in(run_keys(points[i].seed)[2], resumed_at)
-                         for i in padded])
+    key_env = jnp.stack(
+      [jax.random.fold_in(run_keys(points[i].seed)[2], resumed_at) for i in padded]
+    )
     reset = jax.jit(jax.vmap(lambda k: learner.env.reset(k, base.num_envs)))
     ts = ts.replace(env_state=reset(key_env))
     return ts if sh is None else jax.device_put(ts, sh)
 
   # Largest group that fits: compile for it and read the program's own memory needs.
-  g = min(len(points), max_parallel or len(points))
   t_compile = time.time()
   while True:
     init_fn, shardings, program = compiled_for(g)
@@ -230,17 +346,22 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     if max_parallel or need is None or need <= budget or g == 1:
       break
     g = max(1, math.floor(g * budget / need))
+  learner = learner_for(g)
   groups = [list(range(i, min(i + g, len(points)))) for i in range(0, len(points), g)]
   if not quiet:
     how = "" if resumed_at is None else f", resumed at iteration {resumed_at}"
-    print(f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
-          f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s", flush=True)
+    print(
+      f"sweep {sweep_dir}: {len(points)} points ({', '.join(varying)}) in {len(groups)} "
+      f"group(s) of {g}{how}; compiled in {time.time() - t_compile:.1f}s",
+      flush=True,
+    )
 
   if resumed_at is None:
+    record = None if warm is None else warm_start_record(base.init_from, source, warm)
     for i, p in enumerate(points):
-      write_config(run_dirs[i], p)
-      if warm is not None:
-        write_warm_start(run_dirs[i], base.init_from, source, warm)
+      rundir.write_config(run_dirs[i], p)
+      if record is not None:
+        rundir.write_warm_start(run_dirs[i], record)
   rows: list[dict] = []
   for gi, idx in enumerate(groups):
     padded = idx + [idx[-1]] * (g - len(idx))
@@ -251,40 +372,62 @@ def _train_points(base: Config, points: list[Config], run_dirs: list[str], varyi
     t0 = time.time()
     ts = init_fn(key_init) if resumed_at is None else restored(padded, shardings)
     if warm is not None:  # every point starts from the same source networks and statistics
-      ts = ts.replace(**{f: _broadcast(getattr(warm, f), g, None if shardings is None
-                                       else getattr(shardings, f))
-                         for f in ("params", "obs_stats")})
+      ts = ts.replace(
+        **{
+          f: _broadcast(getattr(warm, f), g, None if shardings is None else getattr(shardings, f))
+          for f in ("params", "obs_stats")
+        }
+      )
 
     def progress(last, total_steps, dt, idx=idx, gi=gi):
       if quiet:
         return
       rets = [r.get("episode_return") for r in last]
       rets = [x for x in rets if x is not None and math.isfinite(x)]
-      ret = f"return min/mean/max {min(rets):.1f}/{np.mean(rets):.1f}/{max(rets):.1f}" if rets else "return -"
+      ret = (
+        f"return min/mean/max {min(rets):.1f}/{np.mean(rets):.1f}/{max(rets):.1f}"
+        if rets
+        else "return -"
+      )
       sps = sum(r["steps_per_second"] for r in last)
-      print(f"group {gi + 1}/{len(groups)} | it {last[0]['iteration']} | steps "
-            f"{last[0]['env_steps']:,}/{total_steps:,} per point | {sps:,.0f} steps/s over "
-            f"{len(idx)} points | {ret}", flush=True)
+      print(
+        f"group {gi + 1}/{len(groups)} | it {last[0]['iteration']} | steps "
+        f"{last[0]['env_steps']:,}/{total_steps:,} per point | {sps:,.0f} steps/s over "
+        f"{len(idx)} points | {ret}",
+        flush=True,
+      )
 
     def run_chunk(ts, key_loop=key_loop, hyper=hyper):
       return program(ts, key_loop, hyper)
 
-    ts, last = host_loop(base, run_chunk, ts,
-                         [run_dirs[i] for i in idx], batched=True, quiet=quiet,
-                         t_compile=t_compile if gi == 0 else t0, progress=progress)
+    ts, last = host_loop(
+      base,
+      run_chunk,
+      ts,
+      [run_dirs[i] for i in idx],
+      batched=True,
+      quiet=quiet,
+      t_compile=t_compile if gi == 0 else t0,
+      progress=progress,
+    )
     wall = time.time() - t0
     stopped = any(r.get("stopped_early") for r in last)
     for j, i in enumerate(idx):
       rows.append(_row(points[i], varying, last[j], run_dirs[i], wall, len(idx), g))
       if evaluate and base.eval_episodes >= 0 and not stopped:
-        from inforl_jax.evaluate import evaluate_run
         point_ts = jax.tree.map(lambda x, j=j: x[j], ts.replace(env_state=()))
         # The point's own config (seed, lambda) with the grid's env and networks.
         point_learner = Learner(points[i], learner.env, learner.networks, learner.prior)
-        ev = evaluate_run(run_dirs[i], learner=point_learner, ts=point_ts, quiet=True,
-                          episodes=base.eval_episodes or None)
-        rows[-1]["evaluation"] = {k: v for k, v in ev["summary"].items()
-                                  if isinstance(v, int | float)}
+        ev = evaluation.evaluate_run(
+          run_dirs[i],
+          learner=point_learner,
+          ts=point_ts,
+          quiet=True,
+          episodes=base.eval_episodes or None,
+        )
+        rows[-1]["evaluation"] = {
+          k: v for k, v in ev["summary"].items() if isinstance(v, int | float)
+        }
     if stopped:  # SIGTERM: the table gets what ran; later chunks of the grid are not started
       break
   if parallel.is_main_process():
@@ -305,7 +448,8 @@ def _stack(hypers: list[Hyper]) -> Hyper:
 def _row(point: Config, varying, last: dict, run_dir: str, wall: float, n: int, g: int) -> dict:
   row = {k: getattr(point, k) for k in ("seed", *SWEPT)}
   steady = last.get("steps_per_second", float("nan"))
-  row.update({
+  row.update(
+    {
       "episode_return": last.get("episode_return"),
       "episode_length": last.get("episode_length"),
       "posterior_accuracy": last.get("posterior_accuracy_rollout"),
@@ -316,7 +460,8 @@ def _row(point: Config, varying, last: dict, run_dir: str, wall: float, n: int, 
       "group_size": n,
       "wall_s": wall,
       "run_dir": run_dir,
-  })
+    }
+  )
   return row
 
 
@@ -327,8 +472,12 @@ def write_table(sweep_dir: str, rows: list[dict], varying: Sequence[str]) -> Non
     w = csv.DictWriter(f, fieldnames=list(flat[0]))
     w.writeheader()
     w.writerows(flat)
-  meta = {"device": jax.devices()[0].device_kind, "devices": jax.device_count(),
-          "jax": jax.__version__, "finished": time.strftime("%Y-%m-%d %H:%M:%S")}
+  meta = {
+    "device": jax.devices()[0].device_kind,
+    "devices": jax.device_count(),
+    "jax": jax.__version__,
+    "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+  }
   with open(os.path.join(sweep_dir, "sweep.json"), "w") as f:
     json.dump({"meta": meta, "varying": list(varying), "rows": rows}, f, indent=1)
   plot_table(rows, varying, os.path.join(sweep_dir, "sweep.png"))
@@ -337,17 +486,19 @@ def write_table(sweep_dir: str, rows: list[dict], varying: Sequence[str]) -> Non
 def plot_table(rows: list[dict], varying: Sequence[str], path: str) -> None:
   """Final return and posterior accuracy against the first swept value (the seed if only seeds
   vary), one marker per point, colour by the second swept value, and the mean over seeds."""
-  import matplotlib
-  matplotlib.use("Agg")
-  import matplotlib.pyplot as plt
-
   x_key = varying[1] if len(varying) > 1 else "seed"
   c_key = varying[2] if len(varying) > 2 else None
-  fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+  fig = Figure(figsize=(10, 4), layout="constrained")
+  axes = fig.subplots(1, 2)
   groups = sorted({r[c_key] for r in rows}) if c_key else [None]
-  for ax, (metric, label) in zip(axes, (("episode_return", "final episode return"),
-                                        ("posterior_accuracy", "posterior accuracy (rollout)")),
-                                 strict=True):
+  for ax, (metric, label) in zip(
+    axes,
+    (
+      ("episode_return", "final episode return"),
+      ("posterior_accuracy", "posterior accuracy (rollout)"),
+    ),
+    strict=True,
+  ):
     for gv in groups:
       sel = [r for r in rows if c_key is None or r[c_key] == gv]
       xs = np.array([r[x_key] for r in sel], float)
@@ -363,71 +514,100 @@ def plot_table(rows: list[dict], varying: Sequence[str], path: str) -> None:
     if c_key:
       ax.legend(fontsize=8)
   fig.suptitle(f"sweep: {len(rows)} points (lines: mean over seeds)")
-  fig.tight_layout()
   fig.savefig(path, dpi=110)
-  plt.close(fig)
 
 
 def main(argv=None) -> int:
   """`python -m inforl_jax.sweep --env ant_direction --seeds 0 1 --posterior-weights 0 1`, or
   `python -m inforl_jax.sweep --resume SWEEP_DIR [--total-steps N]`"""
-  import argparse
-  import dataclasses
-  import sys
-
-  from inforl_jax.checkpoint import CheckpointError
-  from inforl_jax.cli import add_config_args, config_from_args
-  from inforl_jax.logger import err
-
   p = argparse.ArgumentParser(
-      prog="python -m inforl_jax.sweep",
-      description="Sweep seeds x lambda x learning rates x entropy cost as one vmapped program; "
-                  "writes one run directory per point and sweep.csv/json/png.")
-  add_config_args(p)
+    prog="python -m inforl_jax.sweep",
+    description="Sweep seeds x lambda x learning rates x entropy cost as one vmapped program; "
+    "writes one run directory per point and sweep.csv/json/png.",
+  )
+  cli.add_config_args(p)
   p.add_argument("--seeds", type=int, nargs="+", default=None, help="(default: 0)")
   p.add_argument("--posterior-weights", type=float, nargs="+", default=None)
   p.add_argument("--learning-rates", type=float, nargs="+", default=None)
   p.add_argument("--posterior-learning-rates", type=float, nargs="+", default=None)
   p.add_argument("--entropy-costs", type=float, nargs="+", default=None)
   p.add_argument("--name", default="", help="sweep directory inside --out")
-  p.add_argument("--max-parallel", type=int, default=0,
-                 help="points trained at once (0 = as many as fit in device memory)")
+  p.add_argument(
+    "--max-parallel",
+    type=int,
+    default=0,
+    help="points trained at once (0 = as many as fit in device memory)",
+  )
   p.add_argument("--evaluate", action="store_true", help="evaluate every point at the end")
   p.add_argument("--quiet", action="store_true")
-  p.add_argument("--resume", metavar="SWEEP_DIR", default=None,
-                 help="continue every point of SWEEP_DIR from its last checkpoint, together "
-                      "(its configs are used; only --total-steps may change)")
+  p.add_argument(
+    "--resume",
+    metavar="SWEEP_DIR",
+    default=None,
+    help="continue every point of SWEEP_DIR from its last checkpoint, together "
+    "(its configs are used; only --total-steps may change)",
+  )
   args = p.parse_args(argv)
   parallel.initialize_distributed()
-  grid_flags = ("seeds", "posterior_weights", "learning_rates", "posterior_learning_rates",
-                "entropy_costs")
+  grid_flags = (
+    "seeds",
+    "posterior_weights",
+    "learning_rates",
+    "posterior_learning_rates",
+    "entropy_costs",
+  )
   try:
     if args.resume:
-      given = [f.name for f in dataclasses.fields(Config)
-               if f.name != "total_steps" and getattr(args, f.name) is not None]
+      given = [
+        f.name
+        for f in dataclasses.fields(Config)
+        if f.name != "total_steps" and getattr(args, f.name) is not None
+      ]
       given += [k for k in (*grid_flags, "name") if getattr(args, k) not in (None, "")]
       if given:
-        raise ConfigError(f"--resume takes the configs and grid saved in {args.resume}; only "
-                          f"--total-steps may change (got --{given[0].replace('_', '-')})")
-      rows = resume_sweep(args.resume, total_steps=args.total_steps,
-                          max_parallel=args.max_parallel, evaluate=args.evaluate,
-                          quiet=args.quiet)
+        raise ConfigError(
+          f"--resume takes the configs and grid saved in {args.resume}; only "
+          f"--total-steps may change (got --{given[0].replace('_', '-')})"
+        )
+      rows = resume_sweep(
+        args.resume,
+        total_steps=args.total_steps,
+        max_parallel=args.max_parallel,
+        evaluate=args.evaluate,
+        quiet=args.quiet,
+      )
     else:
-      cfg = config_from_args(args)
-      rows = sweep(cfg, seeds=args.seeds or [0], posterior_weight=args.posterior_weights,
-                   learning_rate=args.learning_rates,
-                   posterior_learning_rate=args.posterior_learning_rates,
-                   entropy_cost=args.entropy_costs, out=cfg.out, name=args.name,
-                   max_parallel=args.max_parallel, evaluate=args.evaluate, quiet=args.quiet)
-  except (ConfigError, CheckpointError) as e:
+      cfg = cli.config_from_args(args)
+      rows = sweep(
+        cfg,
+        seeds=args.seeds or [0],
+        posterior_weight=args.posterior_weights,
+        learning_rate=args.learning_rates,
+        posterior_learning_rate=args.posterior_learning_rates,
+        entropy_cost=args.entropy_costs,
+        out=cfg.out,
+        name=args.name,
+        max_parallel=args.max_parallel,
+        evaluate=args.evaluate,
+        quiet=args.quiet,
+      )
+  except (ConfigError, checkpoint.CheckpointError) as e:
     err(str(e))
     return 2
-  cols = ("seed", "posterior_weight", "learning_rate", "entropy_cost", "episode_return",
-          "posterior_accuracy", "steps_per_second")
+  cols = (
+    "seed",
+    "posterior_weight",
+    "learning_rate",
+    "entropy_cost",
+    "episode_return",
+    "posterior_accuracy",
+    "steps_per_second",
+  )
   print(" ".join(f"{c:>16}" for c in cols))
   for r in rows:
-    print(" ".join(f"{r[c]:>16.4g}" if isinstance(r[c], int | float) else f"{'-':>16}"
-                   for c in cols))
+    print(
+      " ".join(f"{r[c]:>16.4g}" if isinstance(r[c], int | float) else f"{'-':>16}" for c in cols)
+    )
   sys.stdout.flush()
   return 0
 

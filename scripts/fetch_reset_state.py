@@ -19,14 +19,14 @@ from envs_mjx import fetch
 
 # fetch.py qpos order -> FetchReach joint names.
 ARM_JOINTS = [
-    "robot0:torso_lift_joint",
-    "robot0:shoulder_pan_joint",
-    "robot0:shoulder_lift_joint",
-    "robot0:upperarm_roll_joint",
-    "robot0:elbow_flex_joint",
-    "robot0:forearm_roll_joint",
-    "robot0:wrist_flex_joint",
-    "robot0:wrist_roll_joint",
+  "robot0:torso_lift_joint",
+  "robot0:shoulder_pan_joint",
+  "robot0:shoulder_lift_joint",
+  "robot0:upperarm_roll_joint",
+  "robot0:elbow_flex_joint",
+  "robot0:forearm_roll_joint",
+  "robot0:wrist_flex_joint",
+  "robot0:wrist_roll_joint",
 ]
 
 
@@ -60,8 +60,10 @@ def make_fetch_reach():
 def _literal(name: str, a: np.ndarray) -> str:
   """`NAME = np.array([...])`, wrapped to fetch.py's 100 columns."""
   body = textwrap.fill(
-      ", ".join(repr(float(x)) for x in a) + ",", width=96, initial_indent="    ",
-      subsequent_indent="    ",
+    ", ".join(repr(float(x)) for x in a) + ",",
+    width=96,
+    initial_indent="    ",
+    subsequent_indent="    ",
   )
   return f"{name} = np.array([\n{body}\n])"
 
@@ -77,8 +79,8 @@ def main() -> int:
     print(_literal(f"RESET_{key.upper()}", r[key]))
 
   stale = {
-      key: float(np.abs(r[key] - getattr(fetch, f"RESET_{key.upper()}")).max())
-      for key in ("qpos", "qvel", "mocap_pos", "mocap_quat", "grip_pos")
+    key: float(np.abs(r[key] - getattr(fetch, f"RESET_{key.upper()}")).max())
+    for key in ("qpos", "qvel", "mocap_pos", "mocap_quat", "grip_pos")
   }
   print("max |recomputed - fetch.py|:", stale)
 
@@ -93,8 +95,13 @@ def main() -> int:
     g_qvel = np.array([d.joint(n).qvel[0] for n in ARM_JOINTS])
     g_grip = d.site("robot0:grip").xpos
     np.set_printoptions(precision=5, suppress=True)
-    print("FetchReach grip", g_grip, " this model", r["grip_pos"],
-          " |diff| %.2f mm" % (1e3 * np.linalg.norm(g_grip - r["grip_pos"])))
+    print(
+      "FetchReach grip",
+      g_grip,
+      " this model",
+      r["grip_pos"],
+      " |diff| %.2f mm" % (1e3 * np.linalg.norm(g_grip - r["grip_pos"])),
+    )
     print("FetchReach arm qpos", g_qpos, "\n   this model qpos", r["qpos"])
     print("FetchReach arm qvel", g_qvel, "\n   this model qvel", r["qvel"])
   if args.check and max(stale.values()) > 1e-9:

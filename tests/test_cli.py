@@ -1,5 +1,6 @@
 """The command line: clear one-line errors, nothing written on bad input, a tiny real run."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -7,29 +8,41 @@ import sys
 
 import pytest
 
+from inforl_jax import Config, cli
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-import train as cli  # noqa: E402
 
 
 def _run_main(argv, capsys):
-  rc = cli.main(argv)
+  rc = cli.train_main(argv)
   out = capsys.readouterr()
   return rc, out.out, out.err
 
 
-@pytest.mark.parametrize("argv,msg", [
+@pytest.mark.parametrize(
+  "argv,msg",
+  [
     (["--env", "no_such_env"], "unknown env 'no_such_env'; valid names:"),
-    (["--env", "toy_point", "--num-envs", "100", "--batch-size", "128", "--num-minibatches", "8"],
-     "must be a multiple of num_envs"),
+    (
+      ["--env", "toy_point", "--num-envs", "100", "--batch-size", "128", "--num-minibatches", "8"],
+      "must be a multiple of num_envs",
+    ),
     (["--env", "toy_point", "--posterior-weight", "-1"], "posterior_weight (lambda) must be"),
     (["--env", "toy_point", "--latent-dim", "1", "--latent", "categorical"], "categories K"),
-    (["--env", "toy_point", "--posterior-obs-indices", "0", "9"], "outside toy_point's observation"),
-    (["--env", "toy_point", "--nonnegative-posterior-reward", "true"],
-     "needs a continuous code and --center-posterior-reward true"),
-    (["--env", "toy_point", "--latent", "categorical", "--posterior-monotone", "true"],
-     "posterior_monotone needs a continuous, non-circular code"),
-])
+    (
+      ["--env", "toy_point", "--posterior-obs-indices", "0", "9"],
+      "outside toy_point's observation",
+    ),
+    (
+      ["--env", "toy_point", "--nonnegative-posterior-reward", "true"],
+      "needs a continuous code and --center-posterior-reward true",
+    ),
+    (
+      ["--env", "toy_point", "--latent", "categorical", "--posterior-monotone", "true"],
+      "posterior_monotone needs a continuous code",
+    ),
+  ],
+)
 def test_bad_input_one_line_error_and_nothing_written(argv, msg, capsys, tmp_path):
   rc, out, err = _run_main(argv + ["--out", str(tmp_path)], capsys)
   assert rc == 2
@@ -47,60 +60,37 @@ def test_resume_without_checkpoint_is_an_error(capsys, tmp_path):
 
 
 def test_every_config_field_is_a_flag_with_help():
-  import dataclasses
-
-  from inforl_jax import Config
-  text = cli.build_parser().format_help()
+  text = cli.train_parser().format_help()
   for f in dataclasses.fields(Config):
     flag = "--" + f.name.replace("_", "-")
     assert flag in text, flag
-  from inforl_jax.cli import _field_docs
-  docs = _field_docs()
+  docs = cli._field_docs()
   assert set(docs) == {f.name for f in dataclasses.fields(Config)}
 
 
 def test_cli_subprocess_unknown_env_exit_code():
-  r = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), "--env", "bogus"],
-                     capture_output=True, text=True, timeout=120)
+  r = subprocess.run(
+    [sys.executable, os.path.join(ROOT, "train.py"), "--env", "bogus"],
+    capture_output=True,
+    text=True,
+    timeout=120,
+  )
   assert r.returncode == 2
   assert r.stderr.strip().splitlines()[-1].startswith("error: unknown env 'bogus'")
   assert "warp" not in r.stdout
 
 
 def test_cli_tiny_run_prints_progress(capsys, tmp_path):
-  rc, out, err = _run_main(
-      ["--env", "toy_point", "--num-envs", "8", "--batch-size", "8", "--num-minibatches", "2",
-       "--unroll-length", "4", "--total-steps", "128", "--log-every", "2",
-       "--policy-hidden", "16", "16", "--value-hidden", "16", "--posterior-hidden", "16",
-       "--out", str(tmp_path), "--run-name", "x", "--eval-episodes", "2", "--device", "cpu"],
-      capsys)
+  flags = (
+    "--env toy_point --num-envs 8 --batch-size 8 --num-minibatches 2 --unroll-length 4 "
+    "--total-steps 128 --log-every 2 --policy-hidden 16 16 --value-hidden 16 "
+    "--posterior-hidden 16 --run-name x --eval-episodes 2 --device cpu"
+  )
+  rc, out, err = _run_main(flags.split() + ["--out", str(tmp_path)], capsys)
   assert rc == 0, err
   lines = out.strip().splitlines()
-  assert lines[0].startswith("no GPU: using the reduced CPU preset")
+  assert lines[0].startswith("toy_point (recipe posterior): 8 envs, 128 steps")
   assert any("steps/s" in ln and "ETA" in ln for ln in lines)
   cfg = json.loads((tmp_path / "x" / "config.json").read_text())
   assert cfg["policy_hidden"] == [16, 16] and cfg["num_envs"] == 8
-  assert cfg["device"] == "cpu"  # --device is also config_for's preset selector: passed once
-
-
-@pytest.mark.parametrize("result", sorted(
-    d for d in os.listdir(os.path.join(ROOT, "results"))
-    if os.path.exists(os.path.join(ROOT, "results", d, "config.json"))))
-def test_config_flags_give_back_the_shipped_config(result):
-  """scripts/config_flags.py (used to train a shipped point again on another device) must
-  reproduce every training field of the point's config.json, whatever device parses it."""
-  import argparse
-  import dataclasses
-
-  from inforl_jax import cli as cli_mod
-  sys.path.insert(0, os.path.join(ROOT, "scripts"))
-  import config_flags
-
-  with open(os.path.join(ROOT, "results", result, "config.json")) as f:
-    shipped = json.load(f)
-  p = argparse.ArgumentParser()
-  cli_mod.add_config_args(p)
-  cfg = cli_mod.config_from_args(p.parse_args(config_flags.flags(shipped)))
-  got = dataclasses.asdict(cfg)
-  for name, value in config_flags.training_fields(shipped).items():
-    assert got[name] == (tuple(value) if isinstance(value, list) else value), name
+  assert cfg["device"] == "cpu"

@@ -11,8 +11,14 @@ from conftest import MJX_ENVS
 
 
 def test_registry_lists_every_env_and_rejects_unknown():
-  assert {"ant_direction", "walker2d_speed", "humanoid_speed", "fetch_reach_2goal",
-          "fetch_reach_3goal", "fetch_reach_4goal"} <= set(envs_mjx.names())
+  assert {
+    "ant_direction",
+    "walker2d_speed",
+    "humanoid_speed",
+    "fetch_reach_2goal",
+    "fetch_reach_3goal",
+    "fetch_reach_4goal",
+  } <= set(envs_mjx.names())
   with pytest.raises(ValueError, match="valid names: .*ant_direction"):
     envs_mjx.make("no_such_env")
 

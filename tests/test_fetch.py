@@ -12,6 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import envs_mjx
 from envs_mjx import fetch
 
 NAMES = {n: f"fetch_reach_{n}goal" for n in (2, 3, 4)}
@@ -35,6 +36,13 @@ def gym_fetch():
   """Native FetchReachDense-v4 (unwrapped)."""
   pytest.importorskip("gymnasium_robotics")
   return _load_script().make_fetch_reach()
+
+
+@pytest.fixture(scope="module")
+def rest_reset():
+  """FetchReach's deterministic reset (no joint noise), jitted; the shared env's jitted step
+  steps its states."""
+  return jax.jit(envs_mjx.make(NAMES[2], reset_noise_scale=0.0).reset)
 
 
 def _tree_types(tree):
@@ -62,28 +70,31 @@ def _gym_rollout(env, actions):
 def test_reset_constants_match_native_setup():
   r = fetch.compute_reset_state()
   for key in ("qpos", "qvel", "mocap_pos", "mocap_quat", "grip_pos"):
-    np.testing.assert_allclose(r[key], getattr(fetch, f"RESET_{key.upper()}"), atol=1e-7,
-                               err_msg=f"{key}: rerun scripts/fetch_reset_state.py")
+    np.testing.assert_allclose(
+      r[key],
+      getattr(fetch, f"RESET_{key.upper()}"),
+      atol=1e-7,
+      err_msg=f"{key}: rerun scripts/fetch_reset_state.py",
+    )
 
 
-def test_reset_matches_gymnasium(gym_fetch, compiled_env):
+def test_reset_matches_gymnasium(gym_fetch, compiled_env, rest_reset):
   obs, _ = gym_fetch.reset(seed=0)
   np.testing.assert_allclose(fetch.RESET_GRIP_POS, obs["observation"][:3], atol=5e-4)
   arm = [gym_fetch.data.joint(n).qpos[0] for n in _load_script().ARM_JOINTS[1:]]
   np.testing.assert_allclose(fetch.RESET_QPOS[1:], arm, atol=2e-3)
-  _, jit_reset, _ = compiled_env(NAMES[2])
-  s = jit_reset(jax.random.PRNGKey(3))
+  s = rest_reset(jax.random.PRNGKey(3))
   np.testing.assert_allclose(s.obs[:3], obs["observation"][:3], atol=5e-4)
   np.testing.assert_allclose(s.obs[3:6], obs["observation"][5:8], atol=1e-4)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_grip_trajectory_matches_gymnasium(seed, gym_fetch, compiled_env):
+def test_grip_trajectory_matches_gymnasium(seed, gym_fetch, compiled_env, rest_reset):
   """Same reset, same uniform random actions: grip within 2 cm of FetchReach's over 50 steps."""
   actions = np.random.default_rng(seed).uniform(-1, 1, (fetch.EPISODE_LENGTH, 4))
   ref = _gym_rollout(gym_fetch, actions)
-  _, jit_reset, jit_step = compiled_env(NAMES[2])
-  states = _rollout(jit_reset, jit_step, actions)
+  _, _, jit_step = compiled_env(NAMES[2])
+  states = _rollout(rest_reset, jit_step, actions)
   grip = np.array([s.obs[:3] for s in states])
   dev = np.linalg.norm(grip - ref[:, :3], axis=-1)
   print(f"seed {seed}: max grip deviation {1e3 * dev.max():.2f} mm (final {1e3 * dev[-1]:.2f})")
@@ -95,22 +106,22 @@ def test_grip_trajectory_matches_gymnasium(seed, gym_fetch, compiled_env):
   assert vdev < 0.01
 
 
-def test_gripper_moves_like_fetch_reach(compiled_env):
+def test_gripper_moves_like_fetch_reach(compiled_env, rest_reset):
   """From rest a = +1 along x moves the grip ~2.9 cm in one step and ~0.3 m in ten."""
-  _, jit_reset, jit_step = compiled_env(NAMES[2])
-  states = _rollout(jit_reset, jit_step, [np.array([1.0, 0, 0, 0])] * 10)
+  _, _, jit_step = compiled_env(NAMES[2])
+  states = _rollout(rest_reset, jit_step, [np.array([1.0, 0, 0, 0])] * 10)
   x = np.array([s.obs[0] for s in states])
   assert 0.02 < x[1] - x[0] < 0.04
   assert 0.25 < x[-1] - x[0] < 0.35
 
 
-def test_table_contact_matches_gymnasium(gym_fetch, compiled_env):
+def test_table_contact_matches_gymnasium(gym_fetch, compiled_env, rest_reset):
   """Pressed onto the table, then dragged along +x while pressing: the fingertip contacts stand
   in for FetchReach's finger boxes (same resting height, same sliding)."""
   actions = np.array([[0, 0, -1.0, 0]] * 12 + [[1.0, 0, -0.5, 0]] * 8)
   ref = _gym_rollout(gym_fetch, actions)[:, :3]
-  _, jit_reset, jit_step = compiled_env(NAMES[2])
-  grip = np.array([s.obs[:3] for s in _rollout(jit_reset, jit_step, actions)])
+  _, _, jit_step = compiled_env(NAMES[2])
+  grip = np.array([s.obs[:3] for s in _rollout(rest_reset, jit_step, actions)])
   assert ref[12, 2] < 0.42 and (ref[:, 2] > TABLE_TOP).all()  # FetchReach rests at z 0.4169
   assert abs(grip[12, 2] - ref[12, 2]) < 0.002
   dev = np.linalg.norm(grip - ref, axis=-1)
@@ -118,13 +129,16 @@ def test_table_contact_matches_gymnasium(gym_fetch, compiled_env):
   assert dev.max() < 0.01  # sliding under friction drifts faster than free motion
 
 
-def test_action_clipping_and_ignored_gripper(compiled_env):
-  _, jit_reset, jit_step = compiled_env(NAMES[2])
-  s0 = jit_reset(jax.random.PRNGKey(0))
+def test_action_clipping_and_ignored_gripper(compiled_env, rest_reset):
+  _, _, jit_step = compiled_env(NAMES[2])
+  s0 = rest_reset(jax.random.PRNGKey(0))
   a = jnp.array([0.3, -0.7, 0.5, 0.0])
   ref = jit_step(s0, a)
-  for other in (a.at[3].set(1.0), a.at[3].set(-1.0), a * jnp.array([1, 1, 1, 0]) + jnp.array(
-      [0, 0, 0, 5.0])):
+  for other in (
+    a.at[3].set(1.0),
+    a.at[3].set(-1.0),
+    a * jnp.array([1, 1, 1, 0]) + jnp.array([0, 0, 0, 5.0]),
+  ):
     np.testing.assert_array_equal(jit_step(s0, other).obs, ref.obs)
   big = jit_step(s0, jnp.array([3.0, -2.0, 7.0, 0.0]))
   np.testing.assert_array_equal(big.obs, jit_step(s0, jnp.array([1.0, -1.0, 1.0, 0.0])).obs)
@@ -147,7 +161,7 @@ def _check_reward_and_metrics(env, state):
   np.testing.assert_allclose(state.obs[6 + 3 * n :], (goals - grip).ravel(), atol=1e-6)
 
 
-def test_reward_and_metrics_along_a_rollout(compiled_env):
+def test_reward_and_metrics_along_a_rollout(compiled_env, rest_reset):
   env, jit_reset, jit_step = compiled_env(NAMES[2])
   actions = np.random.default_rng(7).uniform(-0.3, 0.3, (25, 4))
   actions[:5, 1] = 1.0  # through goal 0 (+y), then over towards goal 1 (-y)
@@ -206,9 +220,27 @@ def test_reset_and_step_types(n, compiled_env):
   assert set(s0.info) == set(s.info) == {"grip_pos", "goals"}
   assert s0.obs.shape == (6 + 6 * n,) and s0.obs.dtype == jnp.float32
   assert s0.info["goals"].shape == (n, 3) and s0.info["grip_pos"].shape == (3,)
-  for leaf in jax.tree.leaves((s.obs, s.reward, s.metrics, s.info, s.pipeline_state.qpos,
-                               s.pipeline_state.qvel)):
+  for leaf in jax.tree.leaves(
+    (s.obs, s.reward, s.metrics, s.info, s.pipeline_state.qpos, s.pipeline_state.qvel)
+  ):
     assert np.isfinite(np.asarray(leaf)).all()
-  # A different rng gives the same reset (FetchReach's robot start is deterministic).
-  np.testing.assert_array_equal(jit_reset(jax.random.PRNGKey(5)).obs, s0.obs)
   _check_reward_and_metrics(env, s)
+
+
+def test_reset_starts_the_gripper_a_few_cm_off_rest(compiled_env, rest_reset):
+  """The arm joints' reset noise: every key its own start, 1-5 cm from FetchReach's rest
+  position, at rest (the mocap target on the gripper), and the same reset for the same key."""
+  env, jit_reset, jit_step = compiled_env(NAMES[4])
+  keys = jax.random.split(jax.random.PRNGKey(0), 64)
+  grips = np.array([jit_reset(k).obs[:3] for k in keys])
+  off = np.linalg.norm(grips - fetch.RESET_GRIP_POS, axis=-1)
+  print(f"start offsets: mean {100 * off.mean():.1f} cm, max {100 * off.max():.1f} cm")
+  assert 0.01 < off.mean() < 0.04 and off.max() < 0.07
+  assert len(np.unique(grips.round(6), axis=0)) == 64
+  np.testing.assert_array_equal(jit_reset(keys[3]).obs, jit_reset(keys[3]).obs)
+  # a zero action leaves a reset gripper where it is (within 2 mm over 5 steps)
+  s = jit_reset(keys[0])
+  for _ in range(5):
+    s = jit_step(s, jnp.zeros(4, jnp.float32))
+  assert np.linalg.norm(s.obs[:3] - grips[0]) < 0.002
+  np.testing.assert_allclose(rest_reset(keys[3]).obs[:3], fetch.RESET_GRIP_POS, atol=5e-4)

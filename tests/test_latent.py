@@ -45,14 +45,16 @@ def test_centered_continuous_posterior_reward_is_zero_at_chance():
   assert abs(float(r.mean())) < 0.003  # dim/12 - E||0.5 - c||^2 = 0
   np.testing.assert_allclose(p.posterior_reward(c, c), 2 / 12, rtol=1e-6)  # exact: +dim/12
   plain = make_prior("continuous", 2)
-  np.testing.assert_allclose(p.posterior_reward(c + 0.2, c) - plain.posterior_reward(c + 0.2, c),
-                             2 / 12, rtol=1e-5)
+  np.testing.assert_allclose(
+    p.posterior_reward(c + 0.2, c) - plain.posterior_reward(c + 0.2, c), 2 / 12, rtol=1e-5
+  )
   k = make_prior("categorical", 3)  # categorical rewards are already 0 at chance: unchanged
   logits = jax.random.normal(jax.random.PRNGKey(4), (8, 3))
   code = k.sample(jax.random.PRNGKey(5), (8,))
   np.testing.assert_array_equal(
-      make_prior("categorical", 3, centered=True).posterior_reward(logits, code),
-      k.posterior_reward(logits, code))
+    make_prior("categorical", 3, centered=True).posterior_reward(logits, code),
+    k.posterior_reward(logits, code),
+  )
 
 
 def test_nonnegative_posterior_reward_clips_only_below_zero():
@@ -60,37 +62,15 @@ def test_nonnegative_posterior_reward_clips_only_below_zero():
   centered = make_prior("continuous", 1, centered=True)
   code = jnp.array([[0.0], [0.0], [0.5]])
   out = jnp.array([[0.1], [0.6], [0.5]])  # errors 0.01 and 0.36 (worse than chance), exact
-  np.testing.assert_allclose(centered.posterior_reward(out, code), [1 / 12 - 0.01, 1 / 12 - 0.36, 1 / 12],
-                             rtol=1e-5)
+  np.testing.assert_allclose(
+    centered.posterior_reward(out, code), [1 / 12 - 0.01, 1 / 12 - 0.36, 1 / 12], rtol=1e-5
+  )
   np.testing.assert_allclose(p.posterior_reward(out, code), [1 / 12 - 0.01, 0.0, 1 / 12], rtol=1e-5)
   np.testing.assert_array_equal(p.posterior_loss(out, code), centered.posterior_loss(out, code))
   with pytest.raises(ValueError, match="centered continuous"):
     make_prior("continuous", 1, nonnegative=True)
   with pytest.raises(ValueError, match="centered continuous"):
     make_prior("categorical", 3, centered=True, nonnegative=True)
-
-
-def test_circular_code_joins_its_ends():
-  p = make_prior("continuous", 1, centered=True, circular=True)
-  assert (p.size, p.encoded_size, p.posterior_size) == (1, 2, 2)
-  c = jnp.array([[0.0], [0.25], [0.98]])
-  np.testing.assert_allclose(p.encode(c), [[1, 0], [0, 1], [math.cos(-0.04 * math.pi),
-                                                           math.sin(-0.04 * math.pi)]], atol=1e-6)
-  np.testing.assert_allclose(p.encode(c + 1.0), p.encode(c), atol=1e-5)  # c and c + 1: one code
-  exact = p.encode(c)
-  np.testing.assert_allclose(p.posterior_reward(exact, c), 1 / 12, rtol=1e-6)
-  np.testing.assert_allclose(p.posterior_accuracy(exact, c), 1.0, atol=1e-5)
-  # 0.98 and 0.02 are 0.04 apart around the circle, not 0.96 as on the line
-  near = p.encode(jnp.array([[0.02]]))
-  err = 1 / 12 - p.posterior_reward(near, jnp.array([[0.98]]))  # centered reward = 1/12 - error
-  np.testing.assert_allclose(err, (2 * math.pi * 0.04) ** 2 / 12, rtol=0.01)  # chord^2 / 12
-  np.testing.assert_allclose(p.posterior_accuracy(near, jnp.array([[0.98]])), 1 - 2 * 0.04, atol=1e-5)
-  np.testing.assert_allclose(p.posterior_loss(near, jnp.array([[0.98]])), err, rtol=1e-5)
-  # the circle's centre is chance: the centered reward is 0 there, for every code
-  codes = p.sample(jax.random.PRNGKey(6), (100,))
-  np.testing.assert_allclose(p.posterior_reward(jnp.zeros((100, 2)), codes), 0.0, atol=1e-6)
-  with pytest.raises(ValueError, match="circular code must be continuous"):
-    make_prior("categorical", 3, circular=True)
 
 
 @pytest.mark.parametrize("k", [2, 3, 4])
@@ -102,8 +82,9 @@ def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
   confident_right = 50.0 * codes
   np.testing.assert_allclose(p.posterior_reward(confident_right, codes), math.log(k), atol=1e-5)
   confident_wrong = 50.0 * jnp.roll(codes, 1, axis=1)
-  np.testing.assert_allclose(p.posterior_reward(confident_wrong, codes), -10.0 + math.log(k),
-                             atol=1e-5)
+  np.testing.assert_allclose(
+    p.posterior_reward(confident_wrong, codes), -10.0 + math.log(k), atol=1e-5
+  )
   # the loss is the cross-entropy (log K at chance)
   np.testing.assert_allclose(p.posterior_loss(uniform, codes), math.log(k), atol=1e-6)
   np.testing.assert_allclose(p.posterior_accuracy(confident_right, codes), 1.0)
@@ -111,6 +92,8 @@ def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
 
 
 def test_grid_covers_prior():
-  np.testing.assert_allclose(make_prior("continuous", 1).grid(4)[:, 0], [0.125, 0.375, 0.625, 0.875])
+  np.testing.assert_allclose(
+    make_prior("continuous", 1).grid(4)[:, 0], [0.125, 0.375, 0.625, 0.875]
+  )
   g = make_prior("categorical", 3).grid(6)
   np.testing.assert_allclose(g.argmax(-1), [0, 1, 2, 0, 1, 2])

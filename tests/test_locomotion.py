@@ -16,44 +16,44 @@ from envs_mjx.locomotion import direction_forward_reward, speed_forward_reward
 
 ENVS = ("ant_direction", "walker2d_speed", "humanoid_speed")
 METRICS = {
-    "ant_direction": {
-        "reward_forward",
-        "reward_survive",
-        "reward_ctrl",
-        "reward_contact",
-        "x_position",
-        "y_position",
-        "distance_from_origin",
-        "x_velocity",
-        "y_velocity",
-        "forward_reward",
-    },
-    "walker2d_speed": {
-        "reward_forward",
-        "reward_ctrl",
-        "reward_healthy",
-        "x_position",
-        "y_position",
-        "x_velocity",
-        "forward_reward",
-    },
-    "humanoid_speed": {
-        "forward_reward",
-        "reward_linvel",
-        "reward_quadctrl",
-        "reward_alive",
-        "x_position",
-        "y_position",
-        "distance_from_origin",
-        "x_velocity",
-        "y_velocity",
-    },
+  "ant_direction": {
+    "reward_forward",
+    "reward_survive",
+    "reward_ctrl",
+    "reward_contact",
+    "x_position",
+    "y_position",
+    "distance_from_origin",
+    "x_velocity",
+    "y_velocity",
+    "forward_reward",
+  },
+  "walker2d_speed": {
+    "reward_forward",
+    "reward_ctrl",
+    "reward_healthy",
+    "x_position",
+    "y_position",
+    "x_velocity",
+    "forward_reward",
+  },
+  "humanoid_speed": {
+    "forward_reward",
+    "reward_linvel",
+    "reward_quadctrl",
+    "reward_alive",
+    "x_position",
+    "y_position",
+    "distance_from_origin",
+    "x_velocity",
+    "y_velocity",
+  },
 }
 # Metrics whose sum is the reward (control/contact metrics are stored negated, as in Brax).
 REWARD_TERMS = {
-    "ant_direction": ("reward_forward", "reward_survive", "reward_ctrl", "reward_contact"),
-    "walker2d_speed": ("reward_forward", "reward_healthy", "reward_ctrl"),
-    "humanoid_speed": ("reward_linvel", "reward_alive", "reward_quadctrl"),
+  "ant_direction": ("reward_forward", "reward_survive", "reward_ctrl", "reward_contact"),
+  "walker2d_speed": ("reward_forward", "reward_healthy", "reward_ctrl"),
+  "humanoid_speed": ("reward_linvel", "reward_alive", "reward_quadctrl"),
 }
 
 
@@ -117,9 +117,9 @@ def test_direction_reward_batched():
   prev = jax.random.normal(key1, (64, 2))
   new = prev + 0.1 * jax.random.normal(key2, (64, 2))
   expected = np.where(
-      np.linalg.norm(new, axis=-1) > np.linalg.norm(prev, axis=-1),
-      np.linalg.norm(new - prev, axis=-1) / 0.05,
-      0.0,
+    np.linalg.norm(new, axis=-1) > np.linalg.norm(prev, axis=-1),
+    np.linalg.norm(new - prev, axis=-1) / 0.05,
+    0.0,
   )
   vmapped = jax.vmap(direction_forward_reward, in_axes=(0, 0, None))(prev, new, 0.05)
   np.testing.assert_allclose(vmapped, expected, rtol=1e-5)
@@ -170,7 +170,7 @@ def test_reset_and_step_have_identical_pytree_types(compiled_env, name):
   assert _cache_size(jit_step) == n_compiled
   # The metrics describe the reward actually paid.
   np.testing.assert_allclose(
-      s1.reward, sum(s1.metrics[k] for k in REWARD_TERMS[name]), rtol=1e-5, atol=1e-5
+    s1.reward, sum(s1.metrics[k] for k in REWARD_TERMS[name]), rtol=1e-5, atol=1e-5
   )
   assert s1.metrics["forward_reward"] == s1.metrics[REWARD_TERMS[name][0]]
 
@@ -186,6 +186,7 @@ def test_reset_is_random(compiled_env, name):
 @pytest.mark.parametrize("vx", [5.0, -5.0])
 def test_ant_direction_reward_in_env(compiled_env, vx):
   env, _, _ = compiled_env("ant_direction")
+
   # Torso at (1, 0), moving along +x (away from the origin) or -x (toward it); lifted from 0.75 to
   # 0.9 m so ground friction on the legs doesn't eat most of the push.
   def place(q):
@@ -230,8 +231,10 @@ def test_velocity_obs_indices_hold_the_torso_velocity(compiled_env, name):
   idx = list(env.velocity_obs_indices)
   s = jit_reset(jax.random.PRNGKey(5))
   for i in range(3):
-    s = jit_step(s, jax.random.uniform(jax.random.PRNGKey(i), (env.action_size,), minval=-1, maxval=1))
-    velocity = np.asarray(s.pipeline_state.qvel)[:len(idx)]
+    s = jit_step(
+      s, jax.random.uniform(jax.random.PRNGKey(i), (env.action_size,), minval=-1, maxval=1)
+    )
+    velocity = np.asarray(s.pipeline_state.qvel)[: len(idx)]
     np.testing.assert_array_equal(np.asarray(s.obs)[idx], velocity)
   assert float(np.abs(velocity).max()) > 0  # it moves
 

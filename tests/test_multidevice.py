@@ -22,13 +22,20 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def four_devices(tmp_path_factory):
   out = tmp_path_factory.mktemp("multi")
   env = dict(os.environ)
-  env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4").strip()
+  env["XLA_FLAGS"] = (
+    env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
+  ).strip()
   env["JAX_PLATFORMS"] = "cpu"
-  proc = subprocess.run([sys.executable, os.path.join(HERE, "multidevice_check.py"), str(out)],
-                        env=env, capture_output=True, text=True, timeout=900)
+  proc = subprocess.run(
+    [sys.executable, os.path.join(HERE, "multidevice_check.py"), str(out)],
+    env=env,
+    capture_output=True,
+    text=True,
+    timeout=900,
+  )
   lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
   assert proc.returncode == 0 and lines, proc.stdout[-3000:] + proc.stderr[-3000:]
-  return json.loads(lines[-1][len("RESULT "):])
+  return json.loads(lines[-1][len("RESULT ") :])
 
 
 def test_four_devices_match_one_device(four_devices):

@@ -5,7 +5,7 @@ import json
 import os
 import shutil
 
-from inforl_jax.evaluate import evaluate_run
+from inforl_jax import evaluate_run
 
 RESULTS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results")
 

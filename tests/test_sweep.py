@@ -11,36 +11,48 @@ import inforl_jax
 from inforl_jax.config import ConfigError
 from inforl_jax.sweep import grid_points
 
-from test_training import toy_config
+from conftest import toy_config
 
 # sweep row key -> the same number in a run's metrics row
-ROW_KEYS = {"episode_return": "episode_return", "posterior_loss": "posterior_loss",
-            "posterior_accuracy": "posterior_accuracy_rollout"}
+ROW_KEYS = {
+  "episode_return": "episode_return",
+  "posterior_loss": "posterior_loss",
+  "posterior_accuracy": "posterior_accuracy_rollout",
+}
 
 
 def _close(a, b, tol=1e-4):
-  return all(np.allclose(x, y, rtol=tol, atol=tol, equal_nan=True)
-             for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+  return all(
+    np.allclose(x, y, rtol=tol, atol=tol, equal_nan=True)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True)
+  )
 
 
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory):
   out = tmp_path_factory.mktemp("sweep")
-  rows = inforl_jax.sweep(toy_config(), seeds=[0, 1], posterior_weight=[0.0, 1.0], out=str(out),
-                          name="g", quiet=True)
+  rows = inforl_jax.sweep(
+    toy_config(), seeds=[0, 1], posterior_weight=[0.0, 1.0], out=str(out), name="g", quiet=True
+  )
   return out / "g", rows
 
 
 def test_sweep_returns_a_row_per_point_and_writes_the_table(grid):
   sweep_dir, rows = grid
-  assert [(r["seed"], r["posterior_weight"]) for r in rows] == [(0, 0.0), (0, 1.0), (1, 0.0),
-                                                                 (1, 1.0)]
+  assert [(r["seed"], r["posterior_weight"]) for r in rows] == [
+    (0, 0.0),
+    (0, 1.0),
+    (1, 0.0),
+    (1, 1.0),
+  ]
   assert all(r["group_size"] == 4 and r["steps_per_second"] > 0 for r in rows)
   with open(sweep_dir / "sweep.csv") as f:
     table = list(csv.DictReader(f))
   assert len(table) == 4 and float(table[1]["posterior_weight"]) == 1.0
-  assert json.loads((sweep_dir / "sweep.json").read_text())["varying"] == ["seed",
-                                                                          "posterior_weight"]
+  assert json.loads((sweep_dir / "sweep.json").read_text())["varying"] == [
+    "seed",
+    "posterior_weight",
+  ]
   assert (sweep_dir / "sweep.png").stat().st_size > 1000
   for r in rows:  # every point is an ordinary run directory
     cfg = json.loads(open(f"{r['run_dir']}/config.json").read())
@@ -52,8 +64,9 @@ def test_lambda_zero_rows_equal_separate_plain_runs(grid, tmp_path):
   _, rows = grid
   for r in rows[0::2]:
     assert r["posterior_weight"] == 0.0
-    cfg = toy_config(seed=r["seed"], posterior_weight=0.0, out=str(tmp_path),
-                     run_name=f"plain{r['seed']}")
+    cfg = toy_config(
+      seed=r["seed"], posterior_weight=0.0, out=str(tmp_path), run_name=f"plain{r['seed']}"
+    )
     plain = inforl_jax.train(cfg, quiet=True, evaluate=False)
     for k, m in ROW_KEYS.items():
       assert np.isclose(r[k], plain["final"][m], rtol=1e-4, atol=1e-5), k
@@ -67,8 +80,15 @@ def test_lambda_zero_rows_equal_separate_plain_runs(grid, tmp_path):
 
 def test_groups_that_do_not_fit_at_once_give_the_same_rows(grid, tmp_path):
   _, rows = grid
-  chunked = inforl_jax.sweep(toy_config(), seeds=[0, 1], posterior_weight=[0.0, 1.0],
-                             out=str(tmp_path), name="c", max_parallel=3, quiet=True)
+  chunked = inforl_jax.sweep(
+    toy_config(),
+    seeds=[0, 1],
+    posterior_weight=[0.0, 1.0],
+    out=str(tmp_path),
+    name="c",
+    max_parallel=3,
+    quiet=True,
+  )
   assert [r["group_size"] for r in chunked] == [3, 3, 3, 1]  # the last group is padded
   for a, b in zip(rows, chunked, strict=True):
     for k in ROW_KEYS:
@@ -89,9 +109,12 @@ def test_bad_grids_are_refused_before_anything_is_written(tmp_path):
 
 def test_sweep_command_line(tmp_path, capsys):
   from inforl_jax.sweep import main
-  args = ["--env", "toy_point", "--num-envs", "16", "--batch-size", "16", "--num-minibatches", "2",
-          "--unroll-length", "4", "--total-steps", "128", "--policy-hidden", "16",
-          "--value-hidden", "16", "--posterior-hidden", "16", "--out", str(tmp_path)]
+
+  flags = (
+    "--env toy_point --num-envs 16 --batch-size 16 --num-minibatches 2 --unroll-length 4 "
+    "--total-steps 128 --policy-hidden 16 --value-hidden 16 --posterior-hidden 16"
+  )
+  args = flags.split() + ["--out", str(tmp_path)]
   assert main(args + ["--seeds", "0", "--posterior-weights", "0", "2", "--name", "cli"]) == 0
   out = capsys.readouterr().out
   assert "2 points (seed, posterior_weight)" in out and (tmp_path / "cli" / "sweep.csv").exists()
@@ -102,6 +125,7 @@ def test_sweep_command_line(tmp_path, capsys):
 
 def test_distributed_start_is_asked_for_only_by_the_environment():
   from inforl_jax.parallel import distributed_requested
+
   assert not distributed_requested({})
   assert not distributed_requested({"SLURM_NTASKS": "1"})
   assert distributed_requested({"SLURM_NTASKS": "4"})
@@ -114,13 +138,15 @@ def test_resumed_sweep_equals_its_points_resumed_one_by_one(grid, tmp_path, caps
 
   from inforl_jax.checkpoint import CheckpointError
   from inforl_jax.sweep import main, resume_sweep
+
   sweep_dir, rows = grid
   more = toy_config().total_steps * 5 // 3  # 3 -> 5 iterations
   together = tmp_path / "together"
   shutil.copytree(sweep_dir, together)
   resumed = resume_sweep(str(together), total_steps=more, quiet=True)
   assert [(r["seed"], r["posterior_weight"], r["group_size"]) for r in resumed] == [
-      (r["seed"], r["posterior_weight"], 4) for r in rows]
+    (r["seed"], r["posterior_weight"], 4) for r in rows
+  ]
   for r in resumed:
     assert r["env_steps"] == more
     alone = tmp_path / ("alone_" + r["run_dir"].rsplit("/", 1)[-1])
@@ -151,8 +177,9 @@ def test_warm_started_sweep_point_equals_the_warm_started_run(tmp_path):
   src = toy_config(out=str(tmp_path), run_name="src", total_steps=16 * 2 * 4, eval_episodes=-1)
   inforl_jax.train(src, quiet=True)
   warm = toy_config(out=str(tmp_path), init_from=str(tmp_path / "src"), eval_episodes=-1)
-  rows = inforl_jax.sweep(warm, seeds=[0], posterior_weight=[0.0, 2.0], out=str(tmp_path),
-                          name="w", quiet=True)
+  rows = inforl_jax.sweep(
+    warm, seeds=[0], posterior_weight=[0.0, 2.0], out=str(tmp_path), name="w", quiet=True
+  )
   sep = inforl_jax.train(warm.replace(posterior_weight=2.0, run_name="sep"), quiet=True)
   _, ts_sweep = inforl_jax.load(rows[1]["run_dir"])
   _, ts_sep = inforl_jax.load(sep["run_dir"])
@@ -161,5 +188,4 @@ def test_warm_started_sweep_point_equals_the_warm_started_run(tmp_path):
   _, ts_src = inforl_jax.load(str(tmp_path / "src"))
   # the source's statistics carried on (a fresh start would have counted this run's only)
   assert float(ts_sweep.obs_stats.count) > float(ts_src.obs_stats.count)
-  assert np.isclose(float(ts_sweep.obs_stats.count),
-                    float(ts_src.obs_stats.count) * 4, rtol=0.01)
+  assert np.isclose(float(ts_sweep.obs_stats.count), float(ts_src.obs_stats.count) * 4, rtol=0.01)

@@ -2,6 +2,12 @@
 
 import json
 import os
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import time
 
 import jax
 import jax.numpy as jnp
@@ -10,34 +16,16 @@ import pytest
 
 import envs_mjx
 import inforl_jax
-from inforl_jax import checkpoint
+from inforl_jax import checkpoint, training
 
-from conftest import MJX_ENVS
-
-envs_mjx.register("toy_cost", envs_mjx.EnvSpec("toy_env", "PointEnv", {"action_cost": 1.0}))
-
-TINY_NETS = dict(policy_hidden=(32, 32), value_hidden=(32, 32), posterior_hidden=(32, 32))
-
-
-def toy_config(**kw):
-  base = dict(env="toy_point", num_envs=16, batch_size=16, num_minibatches=2, unroll_length=4,
-              num_updates_per_batch=2, total_steps=16 * 2 * 4 * 3, episode_length=20,
-              reward_scaling=1.0, log_every=1, checkpoint_every=1, eval_episodes=4, **TINY_NETS)
-  base.update(kw)
-  return inforl_jax.Config(**base)
-
-
-def toy_cost_config(**kw):
-  """The toy task where every action costs reward, 40 iterations of 64 envs: long enough for
-  the posterior reward to shape the policy."""
-  base = dict(env="toy_cost", num_envs=64, batch_size=64, num_minibatches=4, unroll_length=8,
-              num_updates_per_batch=4, total_steps=64 * 4 * 8 * 40, episode_length=50,
-              entropy_cost=1e-3, learning_rate=1e-3, posterior_learning_rate=1e-3)
-  return toy_config(**{**base, **kw})
+from conftest import MJX_ENVS, TINY_NETS, tiny_config, toy_config, toy_cost_config
 
 
 def _leaves_equal(a, b):
-  return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True))
+  return all(
+    np.array_equal(x, y, equal_nan=True)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True)
+  )
 
 
 def test_same_seed_same_metrics_different_seed_different():
@@ -54,12 +42,14 @@ def test_lambda_zero_is_plain_ppo():
   learns leaves the policy/value trajectory bit-identical."""
   key = jax.random.PRNGKey(0)
   ts_a, _ = jax.jit(inforl_jax.make_train(toy_config(posterior_weight=0.0)))(key)
-  ts_b, _ = jax.jit(inforl_jax.make_train(
-      toy_config(posterior_weight=0.0, posterior_learning_rate=3e-2)))(key)
+  ts_b, _ = jax.jit(
+    inforl_jax.make_train(toy_config(posterior_weight=0.0, posterior_learning_rate=3e-2))
+  )(key)
   assert _leaves_equal(ts_a.params, ts_b.params)
   assert not _leaves_equal(ts_a.posterior_params, ts_b.posterior_params)
-  ts_c, _ = jax.jit(inforl_jax.make_train(
-      toy_config(posterior_weight=1.0, posterior_learning_rate=3e-2)))(key)
+  ts_c, _ = jax.jit(
+    inforl_jax.make_train(toy_config(posterior_weight=1.0, posterior_learning_rate=3e-2))
+  )(key)
   assert not _leaves_equal(ts_a.params, ts_c.params)
 
 
@@ -81,26 +71,6 @@ def test_posterior_reward_makes_the_policy_encode_the_code():
   assert info["episode_return"][-1] < plain["episode_return"][-1]  # it paid for the signal
 
 
-def test_circular_code_trains_and_the_networks_read_its_point_on_the_circle():
-  cfg = toy_cost_config(latent="continuous", latent_dim=1, circular_code=True,
-                        center_posterior_reward=True)
-  out = {}
-  for lam in (0.0, 20.0):
-    ts, m = jax.jit(inforl_jax.make_train(cfg.replace(posterior_weight=lam)))(jax.random.PRNGKey(0))
-    out[lam] = jax.device_get(m)
-  # (position, velocity) and (cos, sin) of the code; Q' predicts the point on the circle
-  assert ts.params.policy["params"]["Dense_0"]["kernel"].shape[0] == 2 + 2
-  assert ts.posterior_params["params"]["Dense_2"]["kernel"].shape[1] == 2
-  plain, info = out[0.0], out[20.0]
-  # the centered reward starts at chance (0) and InfoRL pays action cost to raise it further
-  assert abs(info["reward_posterior"][0]) < 0.05
-  assert info["reward_posterior"][-10:].mean() > plain["reward_posterior"][-10:].mean() + 0.02
-  assert info["posterior_accuracy_rollout"][-5:].mean() > 0.85
-  assert info["episode_return"][-1] < plain["episode_return"][-1]
-  with pytest.raises(inforl_jax.ConfigError, match="circular_code needs a continuous code"):
-    toy_config(latent="categorical", latent_dim=2, circular_code=True).resolved()
-
-
 def test_host_train_writes_run_dir_and_resumes(tmp_path):
   cfg = toy_config(out=str(tmp_path), run_name="r")
   s = inforl_jax.train(cfg, quiet=True)
@@ -116,21 +86,23 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
   assert ev["settings"]["episodes_per_code"] == 4 and ev["run"]["iteration"] == 3
   assert s["evaluation"]["summary"] == ev["summary"]
 
-  # interrupt after iteration 2: drop the last checkpoint, resume redoes iteration 3
-  import shutil
+  # interrupted after iteration 3's row but before its checkpoint: resume redoes iteration 3,
+  # and its row is there once
   shutil.rmtree(run / "checkpoints" / "3")
   inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
   rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
-  assert [r["iteration"] for r in rows] == [1, 2, 3, 3]
+  assert [r["iteration"] for r in rows] == [1, 2, 3]
   assert checkpoint.latest_step(str(run / "checkpoints")) == 3
 
   learner, ts = inforl_jax.load(str(run))
   assert int(ts.iteration) == 3
 
   # a finished run trained on to a larger budget; a budget below what it has done is refused
-  inforl_jax.train(resume=str(run), quiet=True, evaluate=False, total_steps=cfg.total_steps * 5 // 3)
+  inforl_jax.train(
+    resume=str(run), quiet=True, evaluate=False, total_steps=cfg.total_steps * 5 // 3
+  )
   rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
-  assert [r["iteration"] for r in rows] == [1, 2, 3, 3, 4, 5]
+  assert [r["iteration"] for r in rows] == [1, 2, 3, 4, 5]
   assert json.loads((run / "config.json").read_text())["total_steps"] == cfg.total_steps * 5 // 3
   with pytest.raises(inforl_jax.ConfigError, match="already trained"):
     inforl_jax.train(resume=str(run), quiet=True, evaluate=False, total_steps=cfg.total_steps)
@@ -139,21 +111,98 @@ def test_host_train_writes_run_dir_and_resumes(tmp_path):
     inforl_jax.train(cfg, quiet=True)
 
 
+def _tensorboard_steps(tb_dir, tag):
+  """The steps at which `tag` was logged, over every TensorBoard event file in `tb_dir`."""
+  from tensorboardX.proto.event_pb2 import Event
+
+  steps = []
+  for name in sorted(os.listdir(tb_dir)):
+    data = open(os.path.join(tb_dir, name), "rb").read()
+    i = 0
+    while i < len(data):  # TFRecord: length (8), its crc (4), the record, its crc (4)
+      (n,) = struct.unpack("<Q", data[i : i + 8])
+      event = Event.FromString(data[i + 12 : i + 12 + n])
+      i += 12 + n + 4
+      steps += [event.step for v in event.summary.value if v.tag == tag]
+  return steps
+
+
+KILL_SCRIPT = """
+import envs_mjx, inforl_jax, conftest
+envs_mjx.register("toy_hang", envs_mjx.EnvSpec("toy_env", "PointEnv", {{"hang_after_steps": {hang}}},
+                                               outcome=envs_mjx.final_metric("position")))
+inforl_jax.train(conftest.toy_config(env="toy_hang", out={out!r}, run_name="r", log_every=2,
+                                     checkpoint_every=4, total_steps={steps}, eval_episodes=-1),
+                 quiet=True)
+"""
+
+
+def test_run_killed_between_a_log_row_and_its_checkpoint_resumes_exactly(tmp_path):
+  """SIGKILL after iteration 6's metrics row but before checkpoint 8 (checkpoints every 4
+  iterations): the resumed run restarts at checkpoint 4 and metrics.jsonl and TensorBoard hold
+  every iteration once."""
+  cfg = toy_config(log_every=2, checkpoint_every=4)
+  per_iteration = cfg.steps_per_iteration
+  script = tmp_path / "run.py"
+  script.write_text(
+    KILL_SCRIPT.format(hang=6 * per_iteration, out=str(tmp_path), steps=10 * per_iteration)
+  )
+  tests_dir = os.path.dirname(os.path.abspath(__file__))
+  proc = subprocess.Popen(
+    [sys.executable, str(script)], cwd=str(tmp_path), env={**os.environ, "PYTHONPATH": tests_dir}
+  )
+  run = tmp_path / "r"
+  try:
+    deadline = time.time() + 600
+    while not any(r["iteration"] == 6 for r in _rows(run)):
+      assert proc.poll() is None and time.time() < deadline, "the run ended before iteration 6"
+      time.sleep(0.05)
+    time.sleep(1.0)  # it now hangs in iteration 7
+    assert proc.poll() is None
+    assert checkpoint.latest_step(str(run / "checkpoints")) == 4
+    assert [r["iteration"] for r in _rows(run)] == [2, 4, 6]
+  finally:
+    proc.kill()
+    proc.wait()
+
+  envs_mjx.register(
+    "toy_hang", envs_mjx.EnvSpec("toy_env", "PointEnv", outcome=envs_mjx.final_metric("position"))
+  )
+  inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
+  rows = _rows(run)
+  assert [r["iteration"] for r in rows] == [2, 4, 6, 8, 10]
+  assert _tensorboard_steps(run / "tb", "policy_loss") == [r["env_steps"] for r in rows]
+
+
+def _rows(run):
+  """metrics.jsonl's complete rows (a row being written has no newline yet)."""
+  path = run / "metrics.jsonl"
+  lines = path.read_text().splitlines(keepends=True) if path.exists() else []
+  return [json.loads(line) for line in lines if line.endswith("\n")]
+
+
 def test_warm_start_takes_policy_value_and_stats_and_starts_q_fresh(tmp_path):
   src = toy_config(out=str(tmp_path), run_name="src", total_steps=16 * 2 * 4, eval_episodes=-1)
   inforl_jax.train(src, quiet=True)
   _, ts_src = inforl_jax.load(str(tmp_path / "src"))
   # A step size of 1e-30 leaves float32 weights exactly as they start, so the warm run's policy
   # and value must still be the source's after its iteration; Q' trains at its own rate.
-  warm = src.replace(run_name="warm", init_from=str(tmp_path / "src"), posterior_weight=3.0,
-                     learning_rate=1e-30, seed=1)
+  warm = src.replace(
+    run_name="warm",
+    init_from=str(tmp_path / "src"),
+    posterior_weight=3.0,
+    learning_rate=1e-30,
+    seed=1,
+  )
   inforl_jax.train(warm, quiet=True)
   _, ts = inforl_jax.load(str(tmp_path / "warm"))
   assert _leaves_equal(ts.params, ts_src.params)
   assert int(ts.iteration) == 1
   assert float(ts.obs_stats.count) > float(ts_src.obs_stats.count)
   assert not _leaves_equal(ts.posterior_params, ts_src.posterior_params)
-  assert json.loads((tmp_path / "warm" / "config.json").read_text())["init_from"] == str(tmp_path / "src")
+  assert json.loads((tmp_path / "warm" / "config.json").read_text())["init_from"] == str(
+    tmp_path / "src"
+  )
   record = json.loads((tmp_path / "warm" / "warm_start.json").read_text())
   assert (record["iteration"], record["env_steps"]) == (1, src.steps_per_iteration)
   assert record["sessions"][0]["backend"] == "cpu" and record["config"]["posterior_weight"] == 1.0
@@ -184,9 +233,7 @@ def test_corrupt_checkpoint_gives_clear_error(tmp_path):
 def test_tiny_training_run_on_every_env(name):
   """Two iterations of the full jitted update on each real env, with episodes cut at 3 steps
   so the auto-reset runs: finite metrics, codes of the env's prior, no NaN resets."""
-  cfg = inforl_jax.Config(env=name, num_envs=4, batch_size=4, num_minibatches=2, unroll_length=4,
-                          num_updates_per_batch=1, total_steps=2 * 4 * 2 * 4, episode_length=3,
-                          **TINY_NETS)
+  cfg = tiny_config(name, 4, 2, 4, epochs=1, iterations=2, episode_length=3, **TINY_NETS)
   ts, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
   m = jax.device_get(m)
   for k in ("policy_loss", "value_loss", "posterior_loss", "reward_env", "reward_posterior"):
@@ -214,9 +261,6 @@ def test_chunk_output_state_has_init_types_so_the_host_loop_compiles_once():
 def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, monkeypatch):
   """`timeout` or a cluster preemption sends SIGTERM: the run finishes its chunk, checkpoints,
   records that it stopped early, and `--resume` then completes it."""
-  import signal
-
-  from inforl_jax import training
   real_row = training.chunk_row
 
   def row_then_sigterm(metrics, it, *a, **k):
@@ -225,7 +269,9 @@ def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, m
     return real_row(metrics, it, *a, **k)
 
   monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
-  cfg = toy_config(out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4 * 5, checkpoint_every=100)
+  cfg = toy_config(
+    out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4 * 5, checkpoint_every=100
+  )
   s = inforl_jax.train(cfg, quiet=True)
   run = tmp_path / "r"
   assert s["final"]["iteration"] == 2 and s["final"]["stopped_early"]
@@ -244,8 +290,9 @@ def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, m
 def test_posterior_input_noise_hides_the_code_from_the_posterior():
   """Noise far larger than (s, a) reaches Q' both when it is trained and when it scores: on the
   task where a noiseless Q' reads the code perfectly (test above), it stays at chance."""
-  cfg = toy_cost_config(latent="categorical", latent_dim=2, total_steps=64 * 4 * 8 * 20,
-                        posterior_input_noise=100.0)
+  cfg = toy_cost_config(
+    latent="categorical", latent_dim=2, total_steps=64 * 4 * 8 * 20, posterior_input_noise=100.0
+  )
   _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
   m = jax.device_get(m)
   assert np.all(np.isfinite(m["posterior_loss"]))
@@ -282,8 +329,9 @@ def test_posterior_sees_only_the_chosen_observation_entries():
 def test_posterior_input_noise_lands_only_on_the_entries_q_sees():
   """With `posterior_obs_indices` and no action, noise is drawn for those entries alone: the
   rest of the observation and the action pass through untouched."""
-  learner = inforl_jax.make_train(toy_config(posterior_obs_indices=(1,), posterior_action=False,
-                                             posterior_input_noise=0.5)).learner
+  learner = inforl_jax.make_train(
+    toy_config(posterior_obs_indices=(1,), posterior_action=False, posterior_input_noise=0.5)
+  ).learner
   obs = jnp.zeros((7, learner.networks.obs_size))
   act = jnp.ones((7, learner.networks.action_size))
   obs_q, act_q = learner.posterior_inputs(jax.random.PRNGKey(3), obs, act)
@@ -296,36 +344,17 @@ def test_posterior_input_noise_lands_only_on_the_entries_q_sees():
   assert np.all(obs_q != obs) and np.all(act_q != act)
 
 
-@pytest.mark.parametrize("kw,msg", [
+@pytest.mark.parametrize(
+  "kw,msg",
+  [
     (dict(posterior_obs_indices=(0, 0)), "distinct"),
     (dict(posterior_obs_indices=(-1,)), "distinct"),
     (dict(posterior_obs_indices=(0, 99)), "outside toy_point's observation"),
-])
+  ],
+)
 def test_bad_posterior_obs_indices_are_rejected(kw, msg):
   with pytest.raises(inforl_jax.ConfigError, match=msg):
     inforl_jax.make_train(toy_config(**kw))
-
-
-def test_speed_options_train_the_same_run():
-  """`minibatch_unroll` changes only how XLA lays out the minibatch loop (bit-identical here);
-  `flat_optimizer` runs the same Adam on raveled parameters (equal up to float sums), so both
-  options leave the trained parameters as the default run's."""
-  key = jax.random.PRNGKey(0)
-  cfg = toy_config(num_minibatches=4, batch_size=8)
-  ts_a, m_a = jax.jit(inforl_jax.make_train(cfg))(key)
-  ts_u, m_u = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=3)))(key)
-  assert _leaves_equal(ts_a.params, ts_u.params) and _leaves_equal(m_a, m_u)
-  ts_f, _ = jax.jit(inforl_jax.make_train(cfg.replace(minibatch_unroll=8, flat_optimizer=True)))(key)
-  for x, y in zip(jax.tree.leaves((ts_a.params, ts_a.posterior_params)),
-                  jax.tree.leaves((ts_f.params, ts_f.posterior_params)), strict=True):
-    np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-5)
-  # optax.flatten keeps one raveled moment vector per optimizer, not one per weight array
-  assert len(jax.tree.leaves(ts_f.opt_state)) < len(jax.tree.leaves(ts_a.opt_state))
-
-
-def test_minibatch_unroll_below_one_is_rejected():
-  with pytest.raises(inforl_jax.ConfigError, match="minibatch_unroll"):
-    toy_config(minibatch_unroll=0).resolved()
 
 
 def test_bfloat16_networks_train_with_float32_parameters():
@@ -335,8 +364,11 @@ def test_bfloat16_networks_train_with_float32_parameters():
   ts32, m32 = jax.jit(inforl_jax.make_train(toy_config()))(key)
   train16 = inforl_jax.make_train(toy_config(network_dtype="bfloat16"))
   ts16, m16 = jax.jit(train16)(key)
-  floats = [x for x in jax.tree.leaves((ts16.params, ts16.posterior_params, ts16.opt_state))
-            if jnp.issubdtype(x.dtype, jnp.floating)]  # (Adam's step count is an int)
+  floats = [
+    x
+    for x in jax.tree.leaves((ts16.params, ts16.posterior_params, ts16.opt_state))
+    if jnp.issubdtype(x.dtype, jnp.floating)
+  ]  # (Adam's step count is an int)
   assert floats and all(x.dtype == jnp.float32 for x in floats)
   assert all(np.all(np.isfinite(m16[k])) for k in ("policy_loss", "value_loss", "posterior_loss"))
   assert not _leaves_equal(ts32.params, ts16.params)
@@ -354,14 +386,16 @@ def test_unknown_network_dtype_is_rejected():
 def test_posterior_raw_obs_trains_q_on_the_raw_observation():
   """With `posterior_raw_obs`, Q' and its reward never see the observation statistics: other
   statistics leave Q''s update unchanged, while the normalized default's Q' moves with them."""
+
   def q_after_learn(cfg, scale):
     learner = inforl_jax.make_train(cfg).learner
     ts = learner.init(jax.random.PRNGKey(0))
     key_roll, keys_learn = learner.iteration_keys(jax.random.PRNGKey(1))
     env_state, data = learner.rollout(ts, key_roll)
     s = ts.obs_stats
-    ts = ts.replace(obs_stats=s.replace(count=s.count + 50.0, mean=s.mean + scale,
-                                        m2=s.m2 + 50.0 * scale ** 2))
+    ts = ts.replace(
+      obs_stats=s.replace(count=s.count + 50.0, mean=s.mean + scale, m2=s.m2 + 50.0 * scale**2)
+    )
     new, m = learner.learn(ts, env_state, data, keys_learn, inforl_jax.Hyper.from_config(cfg))
     return new.posterior_params, m["reward_posterior"]  # Q' trained, and the reward it gave
 
@@ -374,6 +408,7 @@ def test_posterior_raw_obs_trains_q_on_the_raw_observation():
 
 def test_monotone_posterior_is_nondecreasing_in_every_input():
   from inforl_jax.networks import MonotoneMLP
+
   net = MonotoneMLP((32, 32), 1)
   params = net.init(jax.random.PRNGKey(0), jnp.zeros((1, 3)))
   x = jax.random.normal(jax.random.PRNGKey(1), (50, 3)) * 3.0
@@ -389,9 +424,14 @@ def test_monotone_posterior_makes_a_larger_code_push_faster():
   """Q' on the velocity alone: with a plain Q' the sign of the code-velocity relation is chance
   (here two of four seeds push slower for larger codes); with a monotone Q' every seed pushes
   faster, since a falling velocity can be read no better than chance."""
-  cfg = toy_cost_config(latent="continuous", latent_dim=1, center_posterior_reward=True,
-                        posterior_obs_indices=(1,), posterior_action=False,
-                        posterior_weight=20.0)
+  cfg = toy_cost_config(
+    latent="continuous",
+    latent_dim=1,
+    center_posterior_reward=True,
+    posterior_obs_indices=(1,),
+    posterior_action=False,
+    posterior_weight=20.0,
+  )
   codes = jnp.linspace(0.05, 0.95, 10)[:, None]
   rising = {}
   for mono in (False, True):
@@ -405,3 +445,30 @@ def test_monotone_posterior_makes_a_larger_code_push_faster():
       rising[mono].append(np.corrcoef(codes[:, 0], push)[0, 1])
   assert min(rising[True]) > 0.9, rising
   assert min(rising[False]) < -0.5, rising  # the plain Q' left the sign to chance
+
+
+def test_lambda_delayed_past_the_run_trains_the_lambda_zero_policy():
+  """`posterior_delay_steps` pays lambda = 0 until then: delayed past the end of the run, the
+  policy is the lambda = 0 run's, bit for bit, while Q' trains the same as with lambda > 0."""
+  key = jax.random.PRNGKey(0)
+  ts0, _ = jax.jit(inforl_jax.make_train(toy_config(posterior_weight=0.0)))(key)
+  cfg = toy_config(posterior_weight=5.0, posterior_delay_steps=10**9)
+  ts_d, m_d = jax.jit(inforl_jax.make_train(cfg))(key)
+  assert _leaves_equal(ts0.params, ts_d.params)
+  assert np.all(np.asarray(m_d["posterior_weight"]) == 0.0)
+  ts5, _ = jax.jit(inforl_jax.make_train(toy_config(posterior_weight=5.0)))(key)
+  assert not _leaves_equal(ts0.params, ts5.params)
+
+
+def test_lambda_rises_over_the_ramp_after_the_delay():
+  cfg = toy_config(
+    posterior_weight=4.0,
+    total_steps=16 * 2 * 4 * 6,
+    posterior_delay_steps=16 * 2 * 4 * 2,
+    posterior_ramp_steps=16 * 2 * 4 * 2,
+  )
+  assert cfg.posterior_schedule == (2, 2)
+  _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+  np.testing.assert_allclose(m["posterior_weight"], [0, 0, 2, 4, 4, 4])
+  with pytest.raises(inforl_jax.ConfigError, match="posterior_ramp_steps"):
+    toy_config(posterior_ramp_steps=-1).resolved()

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import envs_mjx
-from inforl_jax.envs import TrainingEnv, restart, restart_fields
 from inforl_jax.latent import make_prior
+from inforl_jax.wrapper import TrainingEnv, restart, restart_fields
 
 from conftest import MJX_ENVS
 
@@ -70,9 +70,9 @@ def test_termination_resets_only_finished_slots():
   states, outs = _run(tenv, 12, lambda s: push)
   term = np.stack([np.asarray(o.termination) for o in outs])
   assert term[:, : B // 2].any(axis=0).all()
-  assert not term[:, B // 2:].any()
+  assert not term[:, B // 2 :].any()
   codes_end = np.asarray(states[-1].info["code"])
-  np.testing.assert_array_equal(codes_end[B // 2:], np.asarray(states[0].info["code"])[B // 2:])
+  np.testing.assert_array_equal(codes_end[B // 2 :], np.asarray(states[0].info["code"])[B // 2 :])
 
 
 def test_nan_physics_resets_env_and_is_counted():
@@ -113,20 +113,28 @@ def test_partial_restart_steps_exactly_as_the_whole_fresh_state(name, compiled_e
   fresh = reset(jax.random.PRNGKey(2))
   fields = restart_fields(env, fresh.pipeline_state)
   assert fields is not None and {"qpos", "qvel", "qacc_warmstart"} <= set(fields)
-  stale = finished.replace(pipeline_state=jax.tree.map(
+  stale = finished.replace(
+    pipeline_state=jax.tree.map(
       lambda x: jnp.full_like(x, jnp.nan) if jnp.issubdtype(x.dtype, jnp.floating) else x,
-      finished.pipeline_state))
+      finished.pipeline_state,
+    )
+  )
   batch = lambda s: jax.tree.map(lambda x: x[None], s)  # noqa: E731
-  restarted = jax.tree.map(lambda x: x[0], restart(jnp.array([True]), batch(fresh), batch(stale),
-                                                   fields))
+  restarted = jax.tree.map(
+    lambda x: x[0], restart(jnp.array([True]), batch(fresh), batch(stale), fields)
+  )
   a_fresh, a_restarted = fresh, restarted
   for a in actions[10:]:
     a_fresh, a_restarted = step(a_fresh, a), step(a_restarted, a)
   same = lambda x, y: np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True)  # noqa: E731
   untouched = []
-  for (path, x), y, x0, y0 in zip(jax.tree_util.tree_leaves_with_path(a_fresh),
-                                  jax.tree.leaves(a_restarted), jax.tree.leaves(fresh),
-                                  jax.tree.leaves(restarted), strict=True):
+  for (path, x), y, x0, y0 in zip(
+    jax.tree_util.tree_leaves_with_path(a_fresh),
+    jax.tree.leaves(a_restarted),
+    jax.tree.leaves(fresh),
+    jax.tree.leaves(restarted),
+    strict=True,
+  ):
     if same(x, y):
       continue
     # A field no step ever writes (e.g. inverse-dynamics outputs) keeps its NaN; had the step
@@ -140,4 +148,6 @@ def test_partial_restart_steps_exactly_as_the_whole_fresh_state(name, compiled_e
 
 def test_toy_env_restarts_whole_states():
   tenv = _wrapped()
-  assert restart_fields(tenv.env, tenv.fresh_states(jax.random.PRNGKey(0), 2).pipeline_state) is None
+  assert (
+    restart_fields(tenv.env, tenv.fresh_states(jax.random.PRNGKey(0), 2).pipeline_state) is None
+  )

@@ -1,9 +1,11 @@
-"""One InfoRL iteration (Algorithm 1), as a single pure function to jit:
+"""The learner: one InfoRL iteration (Algorithm 1) as a single pure function to jit,
 
     rollout (U unrolls x T steps x B envs)
       -> observation statistics
       -> posterior reward with Q'_phi_i (before its update)
       -> epochs x minibatches of PPO + posterior steps (nested lax.scan)
+
+and `make_learner(config)`, which builds env, prior and networks for a config.
 """
 
 from __future__ import annotations
@@ -16,14 +18,15 @@ import optax
 from brax.envs.base import State
 from flax import struct
 
-from inforl_jax import losses
+import envs_mjx
+from inforl_jax import losses, parallel
 from inforl_jax import networks as nets
-from inforl_jax.config import Config
-from inforl_jax.envs import TrainingEnv
-from inforl_jax.latent import LatentPrior
+from inforl_jax.config import Config, ConfigError
+from inforl_jax.latent import LatentPrior, make_prior
 from inforl_jax.normalization import RunningStats, init_stats, normalize, update_stats
 from inforl_jax.parallel import DataParallel
 from inforl_jax.rollout import Transition, finished_episode_stats, unroll
+from inforl_jax.wrapper import TrainingEnv
 
 
 @struct.dataclass
@@ -38,12 +41,13 @@ class Hyper:
   @classmethod
   def from_config(cls, c: Config) -> Hyper:
     f = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
-    return cls(f(c.posterior_weight), f(c.learning_rate), f(c.posterior_learning_rate),
-               f(c.entropy_cost))
+    return cls(
+      f(c.posterior_weight), f(c.learning_rate), f(c.posterior_learning_rate), f(c.entropy_cost)
+    )
 
 
 @struct.dataclass
-class TrainState:
+class LearnerState:
   params: nets.NetworkParams
   posterior_params: dict
   opt_state: optax.OptState
@@ -54,10 +58,9 @@ class TrainState:
   """Iterations completed `[]` int32."""
 
 
-def make_optimizer(max_grad_norm: float, flat: bool = False) -> optax.GradientTransformation:
+def make_optimizer(max_grad_norm: float) -> optax.GradientTransformation:
   # The step size is applied outside (see `_apply`) so it can be a traced sweep value.
-  opt = optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.scale_by_adam())
-  return optax.flatten(opt) if flat else opt
+  return optax.chain(optax.clip_by_global_norm(max_grad_norm), optax.scale_by_adam())
 
 
 def _apply(params, updates, lr):
@@ -67,46 +70,56 @@ def _apply(params, updates, lr):
 class Learner:
   """Everything static about a run: env, prior, networks, optimizer, config."""
 
-  def __init__(self, config: Config, env: TrainingEnv, networks: nets.Networks,
-               prior: LatentPrior, parallel: DataParallel | None = None):
+  def __init__(
+    self,
+    config: Config,
+    env: TrainingEnv,
+    networks: nets.Networks,
+    prior: LatentPrior,
+    parallel: DataParallel | None = None,
+  ):
     self.config = config
     self.env = env
     self.networks = networks
     self.prior = prior
     self.parallel = parallel
-    self.optimizer = make_optimizer(config.max_grad_norm, config.flat_optimizer)
+    self.optimizer = make_optimizer(config.max_grad_norm)
 
   def _split(self, tree, axis: int = 0):
     """Marks the env/segment axis as split over devices (a no-op on one device)."""
     return tree if self.parallel is None else self.parallel.constrain(tree, axis)
 
   # --- init ------------------------------------------------------------------------------
-  def init(self, key: jax.Array) -> TrainState:
+  def init(self, key: jax.Array) -> LearnerState:
     key_net, key_env = jax.random.split(key)
     params, post_params = self.networks.init(key_net)
-    return TrainState(
-        params=params, posterior_params=post_params,
-        opt_state=self.optimizer.init(params),
-        posterior_opt_state=self.optimizer.init(post_params),
-        obs_stats=init_stats(self.env.obs_size),
-        env_state=self.env.reset(key_env, self.config.num_envs),
-        iteration=jnp.zeros((), jnp.int32))
+    return LearnerState(
+      params=params,
+      posterior_params=post_params,
+      opt_state=self.optimizer.init(params),
+      posterior_opt_state=self.optimizer.init(post_params),
+      obs_stats=init_stats(self.env.obs_size),
+      env_state=self.env.reset(key_env, self.config.num_envs),
+      iteration=jnp.zeros((), jnp.int32),
+    )
 
   # --- acting ----------------------------------------------------------------------------
-  def act_fn(self, params: nets.NetworkParams, stats: RunningStats,
-             deterministic: bool = False) -> Callable:
+  def act_fn(
+    self, params: nets.NetworkParams, stats: RunningStats, deterministic: bool = False
+  ) -> Callable:
     norm = self.config.normalize_observations
 
     def act(key, obs, code):
-      loc, scale = self.networks.policy_dist(params, normalize(stats, obs, norm),
-                                             self.prior.encode(code))
+      loc, scale = self.networks.policy_dist(
+        params, normalize(stats, obs, norm), self.prior.encode(code)
+      )
       raw = loc if deterministic else nets.sample_raw(key, loc, scale)
       return raw, jnp.tanh(raw), nets.raw_log_prob(raw, loc, scale)
 
     return act
 
   # --- stages ----------------------------------------------------------------------------
-  def rollout(self, ts: TrainState, key: jax.Array) -> tuple[State, Transition]:
+  def rollout(self, ts: LearnerState, key: jax.Array) -> tuple[State, Transition]:
     """`num_unrolls` consecutive unrolls → data `[U, T, B, ...]`.
 
     One pool of fresh reset states serves the whole iteration: a reset costs about a physics
@@ -120,8 +133,9 @@ class Learner:
     def one(env_state, key_u):
       return unroll(self.env, env_state, act, key_u, self.config.unroll_length, pool, self._split)
 
-    env_state, data = jax.lax.scan(one, ts.env_state,
-                                   jax.random.split(key_unrolls, self.config.num_unrolls))
+    env_state, data = jax.lax.scan(
+      one, ts.env_state, jax.random.split(key_unrolls, self.config.num_unrolls)
+    )
     return env_state, self._split(data, axis=2)
 
   def _split_keys(self, key: jax.Array, n: int) -> tuple[jax.Array, jax.Array | None]:
@@ -156,12 +170,15 @@ class Learner:
       action = action + sigma * jax.random.normal(key_act, action.shape, action.dtype)
     return obs_n, action
 
-  def posterior_reward(self, post_params, obs_n: jax.Array, data: Transition,
-                       key: jax.Array | None = None):
+  def posterior_reward(
+    self, post_params, obs_n: jax.Array, data: Transition, key: jax.Array | None = None
+  ):
     """r_post `[...]` and Q' accuracy from the *current* posterior, gradients stopped."""
     obs_q, act_q = self.posterior_inputs(key, obs_n, data.action)
     out = jax.lax.stop_gradient(self.networks.posterior_fn(post_params, obs_q, act_q))
-    return self.prior.posterior_reward(out, data.code), self.prior.posterior_accuracy(out, data.code)
+    return self.prior.posterior_reward(out, data.code), self.prior.posterior_accuracy(
+      out, data.code
+    )
 
   def sgd_step(self, carry, mb, hyper: Hyper):
     """One minibatch: a PPO step and a posterior step. `mb` leaves are `[T, batch_size, ...]`."""
@@ -169,16 +186,28 @@ class Learner:
     c = self.config
     (key, key_loss), key_noise = self._split_keys(key, 2)
     (_, m), grads = jax.value_and_grad(losses.ppo_loss, has_aux=True)(
-        params, self.networks, self.prior, mb["obs_n"], mb["next_obs_n"], mb["data"],
-        mb["rewards"], key_loss, discount=c.discounting, gae_lambda=c.gae_lambda,
-        clipping_epsilon=c.clipping_epsilon, entropy_cost=hyper.entropy_cost,
-        value_loss_coef=c.value_loss_coef, normalize_advantage=c.normalize_advantage)
+      params,
+      self.networks,
+      self.prior,
+      mb["obs_n"],
+      mb["next_obs_n"],
+      mb["data"],
+      mb["rewards"],
+      key_loss,
+      discount=c.discounting,
+      gae_lambda=c.gae_lambda,
+      clipping_epsilon=c.clipping_epsilon,
+      entropy_cost=hyper.entropy_cost,
+      value_loss_coef=c.value_loss_coef,
+      normalize_advantage=c.normalize_advantage,
+    )
     updates, opt_state = self.optimizer.update(grads, opt_state)
     params = _apply(params, updates, hyper.learning_rate)
 
     obs_q, act_q = self.posterior_inputs(key_noise, mb.get("obs_q", mb["obs_n"]), mb["data"].action)
     (_, pm), pgrads = jax.value_and_grad(losses.posterior_loss, has_aux=True)(
-        post_params, self.networks, self.prior, obs_q, act_q, mb["data"].code)
+      post_params, self.networks, self.prior, obs_q, act_q, mb["data"].code
+    )
     pupdates, post_opt_state = self.optimizer.update(pgrads, post_opt_state)
     post_params = _apply(post_params, pupdates, hyper.posterior_learning_rate)
     return (params, opt_state, post_params, post_opt_state, key), {**m, **pm}
@@ -193,8 +222,17 @@ class Learner:
       return jnp.swapaxes(x, 1, 2)  # [M, T, batch_size, ...]: time-major for GAE
 
     mbs = self._split(jax.tree.map(to_minibatches, batch), axis=2)
-    return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs,
-                        unroll=min(c.minibatch_unroll, c.num_minibatches))
+    return jax.lax.scan(lambda cr, mb: self.sgd_step(cr, mb, hyper), carry, mbs)
+
+  def posterior_scale(self, iteration: jax.Array) -> jax.Array | float:
+    """The share of lambda paid at `iteration` (`Config.posterior_schedule`): 0 during the
+    delay, then a linear ramp to 1. Exactly 1.0 (a Python float, so the program is unchanged)
+    without a schedule."""
+    delay, ramp = self.config.posterior_schedule
+    if delay == 0 and ramp == 0:
+      return 1.0
+    t = (iteration - delay).astype(jnp.float32)
+    return jnp.clip((t + 1.0) / max(ramp, 1), 0.0, 1.0)
 
   # --- the iteration ---------------------------------------------------------------------
   def iteration_keys(self, key: jax.Array) -> tuple[jax.Array, tuple]:
@@ -202,13 +240,14 @@ class Learner:
     (key_roll, key_sgd, key_epochs), key_noise = self._split_keys(key, 3)
     return key_roll, (key_sgd, key_epochs, key_noise)
 
-  def iteration(self, ts: TrainState, key: jax.Array, hyper: Hyper) -> tuple[TrainState, dict]:
+  def iteration(self, ts: LearnerState, key: jax.Array, hyper: Hyper) -> tuple[LearnerState, dict]:
     key_roll, keys_learn = self.iteration_keys(key)
     env_state, data = self.rollout(ts, key_roll)  # [U, T, B, ...]
     return self.learn(ts, env_state, data, keys_learn, hyper)
 
-  def learn(self, ts: TrainState, env_state: State, data: Transition, keys: tuple,
-            hyper: Hyper) -> tuple[TrainState, dict]:
+  def learn(
+    self, ts: LearnerState, env_state: State, data: Transition, keys: tuple, hyper: Hyper
+  ) -> tuple[LearnerState, dict]:
     """Everything of an iteration after its rollout `data` `[U, T, B, ...]`: observation
     statistics, posterior rewards, the epochs of minibatch updates, metrics. Its own stage so
     that it can be timed and profiled apart from the physics (benchmarks/)."""
@@ -217,9 +256,11 @@ class Learner:
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
-    r_post, post_acc = self.posterior_reward(ts.posterior_params,
-                                             self.posterior_obs(data.obs, obs_n), data, key_noise)
-    rewards = (data.reward + hyper.posterior_weight * r_post) * c.reward_scaling
+    r_post, post_acc = self.posterior_reward(
+      ts.posterior_params, self.posterior_obs(data.obs, obs_n), data, key_noise
+    )
+    weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
+    rewards = (data.reward + weight * r_post) * c.reward_scaling
 
     def segments(x):  # [U, T, B, ...] -> [B * U, T, ...]
       # Env-major, so that each device's block of segments comes from its own envs.
@@ -227,35 +268,116 @@ class Learner:
       return x.reshape(x.shape[0] * x.shape[1], *x.shape[2:])
 
     # Only what the losses read is shuffled each epoch (gathers cost memory bandwidth).
-    lean = data.replace(obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(),
-                        nan=(), metrics={})
+    lean = data.replace(
+      obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(), nan=(), metrics={}
+    )
     # (Q' on raw entries: shuffled with the rest, by the same permutation)
     raw = {"obs_q": data.obs} if c.posterior_raw_obs else {}
-    batch = self._split(jax.tree.map(segments, {"obs_n": obs_n, "next_obs_n": next_obs_n,
-                                                "data": lean, "rewards": rewards, **raw}))
+    batch = self._split(
+      jax.tree.map(
+        segments,
+        {"obs_n": obs_n, "next_obs_n": next_obs_n, "data": lean, "rewards": rewards, **raw},
+      )
+    )
     carry = (ts.params, ts.opt_state, ts.posterior_params, ts.posterior_opt_state, key_sgd)
     carry, sgd_metrics = jax.lax.scan(
-        lambda cr, k: self.epoch(cr, k, batch, hyper), carry,
-        jax.random.split(key_epochs, c.num_updates_per_batch))
+      lambda cr, k: self.epoch(cr, k, batch, hyper),
+      carry,
+      jax.random.split(key_epochs, c.num_updates_per_batch),
+    )
     params, opt_state, post_params, post_opt_state, _ = carry
 
     metrics = {
-        **jax.tree.map(jnp.mean, sgd_metrics),
-        **finished_episode_stats(data),
-        "reward_env": jnp.mean(data.reward),
-        "reward_posterior": jnp.mean(r_post),
-        "posterior_accuracy_rollout": jnp.mean(post_acc),
-        "nan_resets": jnp.sum(data.nan),
-        **{f"env/{k}": jnp.mean(v) for k, v in data.metrics.items()},
+      **jax.tree.map(jnp.mean, sgd_metrics),
+      **finished_episode_stats(data),
+      "reward_env": jnp.mean(data.reward),
+      "reward_posterior": jnp.mean(r_post),
+      "posterior_weight": weight,
+      "posterior_accuracy_rollout": jnp.mean(post_acc),
+      "nan_resets": jnp.sum(data.nan),
+      **{f"env/{k}": jnp.mean(v) for k, v in data.metrics.items()},
     }
-    new_ts = TrainState(params=params, posterior_params=post_params, opt_state=opt_state,
-                        posterior_opt_state=post_opt_state, obs_stats=stats, env_state=env_state,
-                        iteration=ts.iteration + 1)
+    new_ts = LearnerState(
+      params=params,
+      posterior_params=post_params,
+      opt_state=opt_state,
+      posterior_opt_state=post_opt_state,
+      obs_stats=stats,
+      env_state=env_state,
+      iteration=ts.iteration + 1,
+    )
     return new_ts, metrics
 
-  def run(self, ts: TrainState, key: jax.Array, hyper: Hyper, num_iterations: int):
+  def run(self, ts: LearnerState, key: jax.Array, hyper: Hyper, num_iterations: int):
     """`num_iterations` iterations in one `lax.scan`; iteration i uses `fold_in(key, i)` so a
     resumed run continues the same key stream. Metrics come back stacked `[num_iterations]`."""
+
     def body(ts, _):
       return self.iteration(ts, jax.random.fold_in(key, ts.iteration), hyper)
+
     return jax.lax.scan(body, ts, None, length=num_iterations)
+
+
+def make_env(config: Config, worlds: int):
+  """`config`'s env on `config.physics`, with Warp room for `worlds` env copies (every copy the
+  program that steps it vmaps over)."""
+  return envs_mjx.make(
+    config.env,
+    physics=config.physics,
+    worlds=worlds,
+    contacts_per_world=config.warp_contacts_per_world,
+    constraints_per_world=config.warp_constraints_per_world,
+  )
+
+
+def make_learner(
+  config: Config,
+  data_parallel: bool = True,
+  full_restart: bool = False,
+  worlds: int | None = None,
+) -> Learner:
+  """Env, prior and networks for `config` (resolved here), and the data-parallel layout over
+  `config.num_devices` devices (`data_parallel=False`: none, e.g. to evaluate or load).
+  `full_restart`: the wrapper's restart-everything variant, for speed comparisons. `worlds`:
+  env copies the program steps at once (default `num_envs`; a sweep's G points x `num_envs`),
+  which sizes Warp's contact and constraint buffers."""
+  config = config.resolved()
+  if config.physics == "warp":
+    if full_restart:
+      raise ConfigError("full_restart selects every field of the state: JAX physics only")
+    if data_parallel and parallel.resolve_num_devices(config.num_devices) > 1:
+      raise ConfigError("--physics warp steps on one device: use --num-devices 1")
+  env = make_env(config, config.num_envs if worlds is None else worlds)
+  prior = make_prior(
+    config.latent,
+    config.latent_dim,
+    config.posterior_logprob_min,
+    centered=config.center_posterior_reward,
+    nonnegative=config.nonnegative_posterior_reward,
+  )
+  tenv = TrainingEnv(env, prior, config.episode_length, full_restart=full_restart)
+  outside = [i for i in config.posterior_obs_indices if i >= tenv.obs_size]
+  if outside:
+    raise ConfigError(
+      f"posterior_obs_indices {outside} are outside {config.env}'s observation "
+      f"(entries 0..{tenv.obs_size - 1})"
+    )
+  networks = nets.make_networks(
+    tenv.obs_size,
+    tenv.action_size,
+    prior.size,
+    prior.size,
+    config.policy_hidden,
+    config.value_hidden,
+    config.posterior_hidden,
+    config.network_dtype,
+    config.posterior_obs_indices,
+    config.posterior_action,
+    config.posterior_monotone,
+  )
+  par = (
+    parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)
+    if data_parallel
+    else None
+  )
+  return Learner(config, tenv, networks, prior, par)

@@ -113,13 +113,23 @@ def discrete_mutual_information(a: np.ndarray, b: np.ndarray) -> dict:
   hab, kab = _entropy_bits(np.stack([a, b], axis=1))
   mi = ha + hb - hab
   corr = (ka - 1 + kb - 1 - (kab - 1)) / (2.0 * n * math.log(2.0))
-  return {"mi_bits": float(max(mi, 0.0)), "mi_bits_corrected": float(mi + corr),
-          "entropy_code_bits": ha, "entropy_outcome_bits": hb}
+  return {
+    "mi_bits": float(max(mi, 0.0)),
+    "mi_bits_corrected": float(mi + corr),
+    "entropy_code_bits": ha,
+    "entropy_outcome_bits": hb,
+  }
 
 
-def mutual_information(code_labels: np.ndarray, outcome: np.ndarray, bins: int = 7,
-                       discrete_outcome: bool = False, circular: bool = False,
-                       permutations: int = 200, seed: int = 0) -> dict:
+def mutual_information(
+  code_labels: np.ndarray,
+  outcome: np.ndarray,
+  bins: int = 7,
+  discrete_outcome: bool = False,
+  circular: bool = False,
+  permutations: int = 200,
+  seed: int = 0,
+) -> dict:
   """Binned estimate of I(code; outcome) in bits, with its chance level.
 
   Args:
@@ -152,22 +162,33 @@ def mutual_information(code_labels: np.ndarray, outcome: np.ndarray, bins: int =
     nbins = bins
   res = discrete_mutual_information(code_labels, out_labels)
   rng = np.random.default_rng(seed)
-  null = np.array([discrete_mutual_information(rng.permutation(code_labels), out_labels)["mi_bits"]
-                   for _ in range(permutations)]) if permutations else np.zeros(1)
+  null = (
+    np.array(
+      [
+        discrete_mutual_information(rng.permutation(code_labels), out_labels)["mi_bits"]
+        for _ in range(permutations)
+      ]
+    )
+    if permutations
+    else np.zeros(1)
+  )
   h = res["entropy_code_bits"]
   res.update(
-      mi_normalized=float(res["mi_bits"] / h) if h > 0 else 0.0,
-      null_mi_bits_mean=float(null.mean()),
-      null_mi_bits_p95=float(np.quantile(null, 0.95)),
-      mi_above_chance_bits=float(res["mi_bits"] - null.mean()),
-      p_value=float((1 + np.sum(null >= res["mi_bits"] - 1e-12)) / (1 + permutations)),
-      outcome_bins=nbins, num_samples=int(code_labels.size))
+    mi_normalized=float(res["mi_bits"] / h) if h > 0 else 0.0,
+    null_mi_bits_mean=float(null.mean()),
+    null_mi_bits_p95=float(np.quantile(null, 0.95)),
+    mi_above_chance_bits=float(res["mi_bits"] - null.mean()),
+    p_value=float((1 + np.sum(null >= res["mi_bits"] - 1e-12)) / (1 + permutations)),
+    outcome_bins=nbins,
+    num_samples=int(code_labels.size),
+  )
   return res
 
 
 # --- categorical codes ------------------------------------------------------------------
-def confusion_matrix(code: np.ndarray, outcome: np.ndarray, num_codes: int,
-                     num_outcomes: int) -> np.ndarray:
+def confusion_matrix(
+  code: np.ndarray, outcome: np.ndarray, num_codes: int, num_outcomes: int
+) -> np.ndarray:
   """Counts `[num_codes, num_outcomes]`: row = code of the episode, column = its outcome class."""
   m = np.zeros((num_codes, num_outcomes), np.int64)
   np.add.at(m, (np.asarray(code, np.int64), np.asarray(outcome, np.int64)), 1)

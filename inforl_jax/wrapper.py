@@ -23,21 +23,39 @@ import jax
 import jax.numpy as jnp
 from brax.envs.base import State
 from flax import struct
+from mujoco import mjx
 
+from envs_mjx.physics import OVERFLOW_METRIC
 from inforl_jax.latent import LatentPrior
 
 WRAPPER_KEYS = ("code", "steps", "truncation", "episode_return")
 
-MJX_RESTART_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "qfrc_applied",
-                      "xfrc_applied", "mocap_pos", "mocap_quat", "eq_active", "userdata",
-                      "q", "qd", "x", "xd")
+MJX_RESTART_FIELDS = (
+  "time",
+  "qpos",
+  "qvel",
+  "act",
+  "qacc_warmstart",
+  "ctrl",
+  "qfrc_applied",
+  "xfrc_applied",
+  "mocap_pos",
+  "mocap_quat",
+  "eq_active",
+  "userdata",
+  "q",
+  "qd",
+  "x",
+  "xd",
+)
 """What a restarted slot takes from its fresh state in a Brax MJX pipeline state: the fields
 that `mjx.step` reads before it overwrites them, and Brax's q, qd, x, xd, which the envs read
 from the state they step from (an env adds any other such field in its `restart_reads`, e.g.
 Fetch's gripper pose). Everything else (contacts, constraint Jacobians, mass matrix, ...; ~90 of
 the ~104 leaves) is recomputed by the next step, so it may keep the finished episode's values:
 tests/test_wrapper.py checks, for every registered env, that a restarted slot then steps
-exactly as from the whole fresh state, even with those stale fields set to NaN."""
+exactly as from the whole fresh state, even with those stale fields set to NaN (on MuJoCo Warp:
+tests/test_physics.py, with `envs_mjx.physics.WARP_RESTART_READS` added)."""
 
 
 @struct.dataclass
@@ -71,20 +89,28 @@ def strong_types(tree):
 
 def _where(done: jax.Array, a, b):
   """Per-slot select over pytrees whose leaves are `[B, ...]`."""
+
   def sel(x, y):
     return jnp.where(done.reshape(done.shape + (1,) * (x.ndim - 1)), x, y)
+
   return jax.tree.map(sel, a, b)
+
+
+def _field(tree, path: str):
+  """The field `path` (dotted for nested ones, e.g. `_impl.efc__J`) of `tree`, or None."""
+  for name in path.split("."):
+    tree = getattr(tree, name, None)
+  return tree
 
 
 def restart_fields(env, pipeline_state) -> tuple[str, ...] | None:
   """The pipeline-state fields a restart must select (`MJX_RESTART_FIELDS` plus the env's
-  `restart_reads`), or None (select everything) for a pipeline other than MJX's."""
-  from mujoco import mjx  # here, not at import: envs_mjx quiets mjx's import first
-
+  `restart_reads`, dotted for nested ones), or None (select everything) for a pipeline other
+  than MJX's."""
   if not isinstance(pipeline_state, mjx.Data):
     return None
   wanted = MJX_RESTART_FIELDS + tuple(getattr(env, "restart_reads", ()))
-  return tuple(f for f in wanted if hasattr(pipeline_state, f))
+  return tuple(f for f in wanted if _field(pipeline_state, f) is not None)
 
 
 def restart(done: jax.Array, fresh: State, state: State, fields: tuple[str, ...] | None) -> State:
@@ -92,9 +118,12 @@ def restart(done: jax.Array, fresh: State, state: State, fields: tuple[str, ...]
   selected (all if None), the rest keep `state`'s values for the next step to recompute."""
   if fields is None:
     return _where(done, fresh, state)
-  ps = state.pipeline_state.replace(**{
-      f: _where(done, getattr(fresh.pipeline_state, f), getattr(state.pipeline_state, f))
-      for f in fields})
+  ps = state.pipeline_state.tree_replace(
+    {
+      f: _where(done, _field(fresh.pipeline_state, f), _field(state.pipeline_state, f))
+      for f in fields
+    }
+  )
   rest = _where(done, fresh.replace(pipeline_state=()), state.replace(pipeline_state=()))
   return rest.replace(pipeline_state=ps)
 
@@ -117,8 +146,9 @@ class TrainingEnv:
   """A batch of `num_envs` copies of `env` with codes from `prior`."""
 
   def __init__(self, env, prior: LatentPrior, episode_length: int, full_restart: bool = False):
-    """`full_restart`: restart finished slots from every field of the fresh physics state (see
-    `Config.full_restart`)."""
+    """`full_restart`: restart finished slots by selecting every field of the fresh physics
+    state, as Brax's `AutoResetWrapper` does (the same trajectories, more selects per step;
+    kept for speed comparisons)."""
     self.env = env
     self.prior = prior
     self.episode_length = episode_length
@@ -140,12 +170,18 @@ class TrainingEnv:
     key_env, key_code = jax.random.split(key)
     s = self.fresh_states(key_env, num_envs)
     zeros = jnp.zeros((num_envs,), jnp.float32)
-    info = dict(s.info, code=self.prior.sample(key_code, (num_envs,)), steps=zeros,
-                truncation=zeros, episode_return=zeros)
+    info = dict(
+      s.info,
+      code=self.prior.sample(key_code, (num_envs,)),
+      steps=zeros,
+      truncation=zeros,
+      episode_return=zeros,
+    )
     return s.replace(info=info)
 
-  def step(self, state: State, action: jax.Array, pool: State,
-           key: jax.Array) -> tuple[State, StepOutput]:
+  def step(
+    self, state: State, action: jax.Array, pool: State, key: jax.Array
+  ) -> tuple[State, StepOutput]:
     """One step of every slot; finished slots restart from `pool` with a new code."""
     own = {k: state.info[k] for k in WRAPPER_KEYS}
     inner = state.replace(info={k: v for k, v in state.info.items() if k not in WRAPPER_KEYS})
@@ -154,7 +190,10 @@ class TrainingEnv:
     ok = physics_finite(nxt)
     bad = (~ok).astype(jnp.float32)
     reward = jnp.where(ok, nxt.reward, 0.0)
-    metrics = jax.tree.map(lambda m: jnp.where(ok, m, 0.0), nxt.metrics)
+    # (an overflow stays visible where it also made the physics non-finite)
+    metrics = {
+      k: m if k == OVERFLOW_METRIC else jnp.where(ok, m, 0.0) for k, m in nxt.metrics.items()
+    }
     next_obs = jnp.where(ok[:, None], nxt.obs, 0.0)
 
     steps = own["steps"] + 1.0
@@ -166,15 +205,24 @@ class TrainingEnv:
     fields = None if self.full_restart else restart_fields(self.env, nxt.pipeline_state)
     restarted = restart(done, pool, nxt.replace(obs=next_obs), fields)
     info = dict(
-        restarted.info,
-        code=jnp.where(done[:, None], self.prior.sample(key, (done.shape[0],)), own["code"]),
-        steps=jnp.where(done, 0.0, steps),
-        truncation=truncation,
-        episode_return=jnp.where(done, 0.0, episode_return),
+      restarted.info,
+      code=jnp.where(done[:, None], self.prior.sample(key, (done.shape[0],)), own["code"]),
+      steps=jnp.where(done, 0.0, steps),
+      truncation=truncation,
+      episode_return=jnp.where(done, 0.0, episode_return),
     )
-    new_state = restarted.replace(info=info, reward=reward, done=done.astype(jnp.float32),
-                                  metrics=metrics)
-    out = StepOutput(reward=reward, termination=termination, truncation=truncation,
-                     next_obs=next_obs, code=own["code"], episode_return=episode_return,
-                     episode_length=steps, nan=bad, metrics=metrics)
+    new_state = restarted.replace(
+      info=info, reward=reward, done=done.astype(jnp.float32), metrics=metrics
+    )
+    out = StepOutput(
+      reward=reward,
+      termination=termination,
+      truncation=truncation,
+      next_obs=next_obs,
+      code=own["code"],
+      episode_return=episode_return,
+      episode_length=steps,
+      nan=bad,
+      metrics=metrics,
+    )
     return strong_types(new_state), out

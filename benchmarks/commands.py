@@ -1,0 +1,93 @@
+"""How long the README's two commands take on this machine, measured from a clean clone.
+
+    python benchmarks/commands.py install test          # fresh venv, pip install, pytest
+    python benchmarks/commands.py train --env ant_direction
+
+Each step runs in a clone of this repository's HEAD under a temporary directory (nothing of the
+working tree is used), and its wall-clock goes into `benchmarks/results/<device>/commands.json`
+(steps measured earlier are kept). `train` also keeps the run's config, run_info and evaluation
+next to it (`default_<env>/`), so that what the default command gave can be cited.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+KEPT = ("config.json", "run_info.json", "metrics.jsonl")
+
+
+def _run(cmd: str, cwd: str) -> tuple[float, int, str]:
+  t0 = time.perf_counter()
+  p = subprocess.run(["bash", "-c", cmd], cwd=cwd, capture_output=True, text=True)
+  return time.perf_counter() - t0, p.returncode, (p.stdout + p.stderr)[-3000:]
+
+
+def main(argv=None) -> int:
+  p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  p.add_argument("steps", nargs="+", choices=("install", "test", "train"))
+  p.add_argument("--env", default="ant_direction", help="the env of `train`")
+  p.add_argument("--device-dir", default="cpu_2core", help="folder under benchmarks/results/")
+  args = p.parse_args(argv)
+  out_dir = os.path.join(HERE, "results", args.device_dir)
+  os.makedirs(out_dir, exist_ok=True)
+  path = os.path.join(out_dir, "commands.json")
+  record = json.load(open(path)) if os.path.exists(path) else {"steps": {}}
+  work = tempfile.mkdtemp(prefix="inforl_commands_")
+  clone = os.path.join(work, "repo")
+  subprocess.run(["git", "clone", "-q", ROOT, clone], check=True)
+  head = subprocess.run(
+    ["git", "rev-parse", "HEAD"], cwd=clone, capture_output=True, text=True
+  ).stdout.strip()
+  venv = "python3 -m venv .venv && . .venv/bin/activate"
+  steps = {
+    "install": f'{venv} && pip install -q -e ".[dev]"',
+    "test": ". .venv/bin/activate && python -m pytest -q",
+    "train": f". .venv/bin/activate && python train.py --env {args.env} --out runs "
+    f"--run-name default",
+  }
+  if "install" not in args.steps:  # the other steps need the environment
+    _run(steps["install"], clone)
+  for step in args.steps:
+    print(f"{step} ...", flush=True)
+    wall, rc, tail = _run(steps[step], clone)
+    print(f"{step}: {wall:.0f} s, exit {rc}", flush=True)
+    entry = {
+      "command": steps[step],
+      "wall_s": round(wall, 1),
+      "exit_code": rc,
+      "commit": head,
+      "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+      "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+      "output_tail": tail[-1500:],
+    }
+    if step == "train":
+      entry["env"] = args.env
+      run = os.path.join(clone, "runs", "default")
+      kept = os.path.join(out_dir, f"default_{args.env}")
+      shutil.rmtree(kept, ignore_errors=True)
+      os.makedirs(os.path.join(kept, "eval"))
+      for name in KEPT:
+        if os.path.exists(os.path.join(run, name)):
+          shutil.copy2(os.path.join(run, name), kept)
+      ev = os.path.join(run, "eval", "evaluation.json")
+      if os.path.exists(ev):
+        shutil.copy2(ev, os.path.join(kept, "eval"))
+    record["steps"][step if step != "train" else f"train_{args.env}"] = entry
+    with open(path, "w") as f:
+      json.dump(record, f, indent=1)
+  shutil.rmtree(work, ignore_errors=True)
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main())

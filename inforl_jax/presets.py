@@ -1,0 +1,174 @@
+"""What `train.py --env X` trains: each env's recipe, and the paper's posterior as one switch.
+
+A recipe is the paper's algorithm with the deviations each env needs (`DEVIATIONS` says which
+and why), at a batch that trains on a 2-core CPU (128 envs, many updates per sample) and runs
+the same on a GPU, where `python -m inforl_jax.reproduce` trains all seeds as one vmapped
+program. `posterior="paper"` restores the paper's Q'(s, a) and reward, for the ablation.
+`BRAX` holds Brax's published PPO settings at 4096-env scale, which the benchmarks compare.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import envs_mjx
+from inforl_jax.config import Config, ConfigError
+
+POSTERIORS = ("recipe", "paper")
+
+# fmt: off
+_BATCH = dict(num_envs=128, batch_size=128, num_minibatches=8, unroll_length=10,
+              num_updates_per_batch=4, log_every=5, checkpoint_every=25)
+# fmt: on
+"""128 envs, 10,240 steps and 32 minibatch updates per iteration."""
+
+# fmt: off
+_BRAX_FIELDS = ("total_steps", "num_envs", "unroll_length", "batch_size", "num_minibatches",
+                "num_updates_per_batch", "discounting", "entropy_cost", "reward_scaling",
+                "episode_length")
+_BRAX_ROWS = {  # steps    envs   T  batch  mb  epochs  gamma  entropy scale  episode
+  "ant_direction":  (50_000_000,  4096,  5, 2048, 32, 4, 0.97,  1e-2, 10.0, 1000),
+  "walker2d_speed": (50_000_000,  2048, 20,  512, 32, 8, 0.997, 1e-3,  1.0, 1000),
+  "humanoid_speed": (100_000_000, 2048, 10, 1024, 32, 8, 0.97,  1e-3,  0.1, 1000),
+  "fetch":          (20_000_000,  2048, 10, 1024, 16, 4, 0.95,  1e-3,  1.0,   50),
+}
+# fmt: on
+BRAX: dict[str, dict[str, Any]] = {
+  env: dict(
+    zip(_BRAX_FIELDS, _BRAX_ROWS["fetch" if env.startswith("fetch") else env], strict=True),
+    learning_rate=3e-4,
+  )
+  for env in envs_mjx.names()
+}
+"""Brax's published PPO settings for the same robots (4096 envs for Ant), with the paper's
+posterior: the scale of the throughput benchmarks."""
+
+_PPO = ("discounting", "learning_rate", "entropy_cost", "reward_scaling", "episode_length")
+_VELOCITY = dict(
+  posterior_action=False, center_posterior_reward=True, nonnegative_posterior_reward=True
+)
+"""Q'(s) on the torso velocity, its reward centered (0 at chance) and never negative."""
+
+
+def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
+  """The recipe batch with Brax's PPO settings for `env`, a budget, lambda and the posterior."""
+  ppo = {k: BRAX[env][k] for k in _PPO}
+  return dict(_BATCH, **ppo, total_steps=steps, posterior_weight=weight, **posterior)
+
+
+# fmt: off
+RECIPES: dict[str, dict[str, Any]] = {
+  "ant_direction": _recipe("ant_direction", 22_528_000, 60.0, **_VELOCITY,
+                           posterior_obs_indices=(13, 14), posterior_raw_obs=True,
+                           posterior_input_noise=1.0),
+  "walker2d_speed": _recipe("walker2d_speed", 20_480_000, 20.0, **_VELOCITY,
+                            posterior_obs_indices=(8,), posterior_monotone=True),
+  "humanoid_speed": _recipe("humanoid_speed", 24_576_000, 30.0, **_VELOCITY,
+                            posterior_obs_indices=(22,), posterior_monotone=True,
+                            posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
+  "fetch_reach_2goal": _recipe("fetch_reach_2goal", 3_072_000, 1.0),
+  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 3_072_000, 1.0),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 5_120_000, 1.0, posterior_input_noise=0.5),
+}
+# fmt: on
+
+# fmt: off
+PAPER_POSTERIOR: dict[str, Any] = dict(
+  posterior_obs_indices=(), posterior_action=True, posterior_monotone=False,
+  posterior_raw_obs=False, posterior_input_noise=0.0, center_posterior_reward=False,
+  nonnegative_posterior_reward=False, posterior_delay_steps=0, posterior_ramp_steps=0)
+# fmt: on
+"""The paper's Q'(s, a) on the whole observation and the action, and its reward, from the
+first step."""
+
+DEVIATIONS: dict[str, str] = {
+  "posterior_obs_indices": "Q' sees only the torso velocity (DIAYN's x-y prior): codes can then "
+  "differ only in where and how fast the robot goes, not in details of its gait",
+  "posterior_action": "Q'(s), not Q'(s, a): the action would let Q' read the code from the gait",
+  "center_posterior_reward": "r_post + d/12, 0 at chance: uncentered, ending episodes early pays",
+  "nonnegative_posterior_reward": "r_post clipped at 0: a code Q' cannot yet read costs nothing",
+  "posterior_monotone": "Q' increasing in the speed: a larger code must mean faster",
+  "posterior_raw_obs": "Q' reads the velocity in m/s, so the noise has a fixed size",
+  "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post",
+  "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",
+}
+"""Why a recipe departs from the paper, per Config field (README's paper-vs-recipe table)."""
+
+
+def _check(env: str) -> None:
+  if env not in envs_mjx.names():
+    raise ConfigError(f"unknown env {env!r}; valid names: {', '.join(envs_mjx.names())}")
+
+
+def preset(env: str, posterior: str = "recipe") -> dict[str, Any]:
+  """`env`'s recipe as Config field overrides; `posterior="paper"`: with the paper's Q'(s, a)
+  and reward instead of the recipe's. An env without a recipe gets the Config defaults at the
+  recipe batch."""
+  _check(env)
+  if posterior not in POSTERIORS:
+    raise ConfigError(f"posterior must be one of {POSTERIORS}, got {posterior!r}")
+  p = dict(RECIPES.get(env, _BATCH))
+  if posterior == "paper":
+    p.update(PAPER_POSTERIOR)
+  return p
+
+
+def brax_preset(env: str) -> dict[str, Any]:
+  """Brax's PPO settings for `env` at GPU scale, with the paper's posterior."""
+  _check(env)
+  return dict(BRAX.get(env, {}))
+
+
+def config_for(env: str, posterior: str = "recipe", **overrides: Any) -> Config:
+  """`Config` of `env`'s recipe (`posterior="paper"`: the paper's posterior), then
+  `overrides`."""
+  return Config(env=env, **{**preset(env, posterior), **overrides})
+
+
+def deviations(config: Config) -> dict[str, str]:
+  """The recipe's departures from the paper in `config`: field -> why, for every field of
+  `PAPER_POSTERIOR` whose value differs from the paper's."""
+  out = {}
+  for name, paper in PAPER_POSTERIOR.items():
+    if getattr(config, name) != paper:
+      key = "posterior_delay_steps" if name == "posterior_ramp_steps" else name
+      out[key] = DEVIATIONS[key]
+  return out
+
+
+def recipe_table() -> str:
+  """The README's paper-vs-recipe table: one row per setting a recipe changes, one column per
+  env (envs with the same recipe share a column), and why."""
+  envs: dict[str, list[str]] = {}
+  for env in sorted(RECIPES):
+    key = repr(sorted(RECIPES[env].items()))
+    envs.setdefault(key, []).append(env)
+  columns = [(names, RECIPES[names[0]]) for names in envs.values()]
+
+  def cell(recipe: dict, name: str) -> str:
+    value = recipe.get(name, PAPER_POSTERIOR[name])
+    if value == PAPER_POSTERIOR[name]:
+      return "–"
+    if name == "posterior_obs_indices":
+      return "obs " + " ".join(map(str, value))
+    if name == "posterior_delay_steps":
+      return f"λ = 0 for {value / 1e6:g}M, ramp {recipe.get('posterior_ramp_steps', 0) / 1e6:g}M"
+    if isinstance(value, bool):
+      return "yes" if value else "no"
+    return f"{value:g}"
+
+  head = "| | " + " | ".join(" ".join(f"`{n}`" for n in names) for names, _ in columns)
+  lines = [head + " | why |", "| --- |" + " --- |" * len(columns) + " --- |"]
+  for name, why in DEVIATIONS.items():
+    lines.append(f"| `{name}` | " + " | ".join(cell(r, name) for _, r in columns) + f" | {why} |")
+  lines.append(
+    "| λ | "
+    + " | ".join(f"{r['posterior_weight']:g}" for _, r in columns)
+    + " | the posterior reward's weight |"
+  )
+  lines.append(
+    "| steps | "
+    + " | ".join(f"{r['total_steps'] / 1e6:g}M" for _, r in columns)
+    + " | the budget (≤ 25M) |"
+  )
+  return "\n".join(lines)

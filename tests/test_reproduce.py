@@ -1,0 +1,160 @@
+"""The reproduce command and the results report: seeds and the twin trained as one program,
+every point evaluated and scored, seed 0 shipped, and results/README.md written from files."""
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from inforl_jax import presets, report, reproduce, training
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_reproduce_trains_the_seeds_and_the_twin_evaluates_and_ships_seed_0(tmp_path, capsys):
+  results = tmp_path / "results"
+  flags = [
+    "--seeds",
+    "0",
+    "1",
+    "--lambda0",
+    "--total-steps",
+    "2560",
+    "--num-envs",
+    "16",
+    "--out",
+    str(tmp_path / "runs"),
+    "--name",
+    "rep",
+    "--results",
+    str(results),
+    "--readme",
+    "",
+  ]
+  assert reproduce.main(["toy_point", *flags]) == 0
+  sweep = tmp_path / "runs" / "rep"
+  assert sorted(os.listdir(sweep)) == [
+    "s0-pw0",
+    "s0-pw1",
+    "s1-pw1",
+    "sweep.csv",
+    "sweep.json",
+    "sweep.png",
+  ]
+  for point in ("s0-pw0", "s0-pw1", "s1-pw1"):
+    assert (sweep / point / "eval" / "evaluation.json").exists(), point
+  shipped = results / "toy_point"
+  assert json.loads((shipped / "config.json").read_text())["seed"] == 0
+  assert (
+    json.loads((results / "toy_point_lambda0" / "config.json").read_text())["posterior_weight"]
+    == 0.0
+  )
+  table = json.loads((shipped / "seeds.json").read_text())
+  assert [(r["seed"], r["posterior_weight"]) for r in table["rows"]] == [(0, 1), (1, 1), (0, 0)]
+  assert table["command"].startswith("python -m inforl_jax.reproduce toy_point --seeds 0 1")
+  assert all(r["env_steps"] == 2560 and r["runs_trained_together"] == 3 for r in table["rows"])
+  readme = (results / "README.md").read_text()
+  assert "#### toy_point" in readme and readme == report.render(str(results))
+  out = capsys.readouterr().out
+  assert "exported" in out and "(lambda = 0 twin)" in out
+
+
+def test_reproduce_refuses_bad_input_with_one_line(capsys, tmp_path):
+  assert reproduce.main(["no_such_env", "--out", str(tmp_path)]) == 2
+  assert reproduce.main([]) == 2
+  assert reproduce.main(["toy_point", "--seeds", "1", "1", "--out", str(tmp_path)]) == 2
+  errors = capsys.readouterr().err.strip().splitlines()
+  assert len(errors) == 3 and all(e.startswith("error: ") for e in errors)
+  assert "unknown env" in errors[0] and "--resume" in errors[1] and "distinct" in errors[2]
+  assert os.listdir(tmp_path) == []
+
+
+def _evaluation(kind, **summary):
+  codes = np.round(-0.25 + 0.05 * np.arange(31), 2)
+  inp = ((codes >= 0) & (codes <= 1)).tolist()
+  ev = {
+    "outcome": {"kind": kind},
+    "in_prior": inp,
+    "settings": {"dt": 0.05},
+    "summary": {"length_mean": 950.0, **summary},
+    "per_code": {},
+    "episodes": {},
+  }
+  if kind == "speed":
+    ev["per_code"]["outcome_mean"] = (0.5 + 2.0 * np.clip(codes, 0, 1)).tolist()
+  if kind == "direction":
+    ev["episodes"] = {
+      "distance": np.full((31, 2), 100.0).tolist(),
+      "length": np.full((31, 2), 1000.0).tolist(),
+    }
+  return ev
+
+
+def test_score_reports_how_far_over_or_under_each_target_a_run_is():
+  d = report.score(_evaluation("direction", coverage_deg=250.0, spearman=-0.96))
+  assert d["numbers"]["mean_speed"] == pytest.approx(2.0)
+  assert d["margins"]["arc_deg>=240"] == pytest.approx(10.0)
+  assert d["margins"]["abs_spearman>=0.95"] == pytest.approx(0.01)
+  s = report.score(_evaluation("speed", spearman=0.85))
+  assert s["numbers"]["speed_ratio"] == pytest.approx(2.5 / 0.5)
+  assert s["margins"]["spearman>=0.9"] == pytest.approx(-0.05)
+  g = report.score(_evaluation("goal", assignment_accuracy=0.75, success_rate=1.0))
+  assert g["margins"] == pytest.approx({"diagonal>=0.95": -0.2, "success>=0.95": 0.05})
+  arcs = [
+    report.score(_evaluation("direction", coverage_deg=a, spearman=1.0)) for a in (250, 280, 300)
+  ]
+  assert report.median_margins("direction", arcs) == {"median arc_deg>=270": 10.0}
+
+
+def test_shipped_results_readme_is_written_from_the_files():
+  with open(os.path.join(ROOT, "results", "README.md")) as f:
+    assert f.read() == report.render(os.path.join(ROOT, "results"))
+
+
+def test_readme_shows_the_recipes_and_the_shipped_results_as_the_files_say():
+  with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+    page = f.read()
+  assert presets.recipe_table() in page
+  section = page.split("<!-- results:begin -->\n")[1].split("<!-- results:end -->")[0]
+  assert section.rstrip("\n") == report.readme_summary(os.path.join(ROOT, "results"))
+
+
+def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, monkeypatch, capsys):
+  """A time limit (SIGTERM) stops the sweep after a chunk, with nothing shipped; `--resume`
+  trains it to the end, evaluates every point and ships, as an uninterrupted run would."""
+  real_row = training.chunk_row
+
+  def row_then_sigterm(metrics, it, *a, **k):
+    if it == 5:
+      os.kill(os.getpid(), signal.SIGTERM)
+    return real_row(metrics, it, *a, **k)
+
+  monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
+  results = tmp_path / "results"
+  flags = [
+    "--seeds",
+    "0",
+    "--total-steps",
+    "12800",
+    "--num-envs",
+    "16",
+    "--out",
+    str(tmp_path),
+    "--name",
+    "rep",
+    "--results",
+    str(results),
+    "--readme",
+    "",
+  ]
+  assert reproduce.main(["toy_point", *flags]) == 0
+  assert "continue with python -m inforl_jax.reproduce --resume" in capsys.readouterr().out
+  assert not results.exists()
+  monkeypatch.setattr(training, "chunk_row", real_row)
+  sweep = str(tmp_path / "rep")
+  assert reproduce.main(["--resume", sweep, "--results", str(results), "--readme", ""]) == 0
+  table = json.loads((results / "toy_point" / "seeds.json").read_text())
+  assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 12800)]
+  assert table["command"].startswith("python -m inforl_jax.reproduce --resume")
