@@ -113,6 +113,9 @@ PHASES = (
   ("ours0", "ours λ = 0"),
   ("ours", "ours InfoRL"),
 )
+WARP_PHASES = {"raw": "raw_warp", "brax": "brax", "ours0": "ours0_warp", "ours": "ours_warp"}
+"""Where a throughput row keeps its MuJoCo Warp phases (`--physics warp`); Brax's PPO runs on
+Brax's own env, on MJX's JAX implementation, in both views."""
 STAGE_FIELDS = (
   ("wall_ms", "wall ms", "{:.1f}"),
   ("busy_ms", "busy ms", "{:.1f}"),
@@ -134,6 +137,15 @@ def _ratio(a, b) -> str:
 
 def _sps(d: dict | None):
   return (d or {}).get("env_steps_per_s")
+
+
+def _physics_views(row: dict) -> list[tuple[str, dict]]:
+  """(physics, row with the phases of that physics under the JAX names) for each physics the
+  throughput row measured: `jax` always, `warp` where it has a Warp phase."""
+  views = [("jax", row)]
+  if any(k in row for k in ("raw_warp", "ours0_warp", "ours_warp")):
+    views.append(("warp", {**row, **{p: row.get(w) for p, w in WARP_PHASES.items()}}))
+  return views
 
 
 def _when(name: str, meta: dict) -> str:
@@ -202,7 +214,8 @@ def _throughput(files) -> list[str]:
       text = data.get(key, meta.get(key))
       if text:
         notes += _wrap(f"[{rel}](results/{rel}), `{key}`: {text}", "- ", "  ")
-  header = ["date", "env", "device", "envs"] + [label + " (env steps/s)" for _, label in PHASES]
+  header = ["date", "env", "device", "envs", "physics"]
+  header += [label + " (env steps/s)" for _, label in PHASES]
   header += [
     "InfoRL / Brax",
     "λ = 0 / Brax",
@@ -212,7 +225,7 @@ def _throughput(files) -> list[str]:
   ]
   rows = []
   for when, rel, meta, file_rows in _newest_first(entries):
-    for r in file_rows:
+    for physics, r in (v for row in file_rows for v in _physics_views(row)):
       sps = {p: _sps(r.get(p)) for p, _ in PHASES}
       compile_s = ", ".join(_cell((r.get(p) or {}).get("compile_s"), "{:.1f}") for p, _ in PHASES)
       rows.append(
@@ -221,6 +234,7 @@ def _throughput(files) -> list[str]:
           _cell(r.get("env")),
           _cell(meta.get("device")),
           _cell(r.get("num_envs"), "{:,}"),
+          physics,
         ]
         + [
           "error (in the file)" if "error" in (r.get(p) or {}) else _cell(sps[p], "{:,.0f}")
@@ -402,21 +416,21 @@ def readme_summary(results_dir: str) -> str:
     per_process = data.get("meta_per_process") or {}
     times = sorted({m["time"] for m in per_process.values() if isinstance(m.get("time"), str)})
     when = _when(name, {"time": times} if times else meta)
-    for r in data["rows"]:
+    for physics, r in (v for row in data["rows"] for v in _physics_views(row)):
       sps = {p: _sps(r.get(p)) for p, _ in PHASES}
       if None in sps.values():
         continue
-      key = (r.get("env"), meta.get("device"))
+      key = (r.get("env"), meta.get("device"), physics)
       rank = (r.get("num_envs") == 4096, max(when.split(", ")) if when else "")
       if key not in latest or rank > latest[key][0]:
         rel = os.path.relpath(path, results_dir).replace(os.sep, "/")
         latest[key] = (rank, when, r, sps, rel)
-  header = ["env", "device", "envs"] + [label for _, label in PHASES]
+  header = ["env", "device", "envs", "physics"] + [label for _, label in PHASES]
   header += ["InfoRL / Brax", "InfoRL / raw", "measured", "file"]
   rows = []
-  for (env, device), (_, when, r, sps, rel) in sorted(latest.items()):
+  for (env, device, physics), (_, when, r, sps, rel) in sorted(latest.items()):
     rows.append(
-      [_cell(env), _cell(device), _cell(r.get("num_envs"), "{:,}")]
+      [_cell(env), _cell(device), _cell(r.get("num_envs"), "{:,}"), physics]
       + [_cell(sps[p], "{:,.0f}") for p, _ in PHASES]
       + [
         _ratio(sps["ours"], sps["brax"]),

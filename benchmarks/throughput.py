@@ -8,6 +8,9 @@ num_envs, unroll length, batch, minibatches, epochs and network sizes:
   ours0   inforl_jax with posterior_weight = 0 (plain PPO)
   ours    inforl_jax with the default posterior weight (InfoRL)
 
+With `--physics jax warp`, raw, ours0 and ours run again on MuJoCo Warp physics (`raw_warp`,
+`ours0_warp`, `ours_warp`); Brax's PPO runs on Brax's own env (MJX's JAX implementation).
+
 Env-steps/s are measured after compilation; compile time is the first call's extra time.
 Peak device memory is the process-wide high-water mark after each phase (phases run in the
 order above, so it is cumulative), plus the compiled program's own temp+argument bytes for the
@@ -15,6 +18,8 @@ phases whose program we hold (raw, ours).
 
     python benchmarks/throughput.py --env ant_direction --num-envs 4096
     python benchmarks/throughput.py --env ant_direction --scaling 512 1024 2048 4096 8192 16384
+    python benchmarks/throughput.py --env ant_direction humanoid_speed --num-envs 4096 16384 \
+        --physics jax warp
     python benchmarks/throughput.py --cpu-small     # CI-sized: a few minutes on 2 cores
 """
 
@@ -34,6 +39,7 @@ import numpy as np
 
 import envs_mjx  # noqa: F401  (sets CPU XLA flags before jax starts)
 import inforl_jax
+from envs_mjx.physics import IMPLEMENTATIONS
 from inforl_jax.learner import Hyper
 from inforl_jax.presets import brax_preset
 from inforl_jax.sweep import program_bytes
@@ -210,25 +216,33 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
     # keep Brax's rule (segments divisible by envs) while scaling envs: one unroll per iteration
     cfg = cfg.replace(batch_size=num_envs // cfg.num_minibatches)
   cfg = cfg.resolved()
-  env = envs_mjx.make(env_name)
   row: dict = {"env": env_name, "num_envs": num_envs, "config": dataclasses.asdict(cfg)}
-  phases = [p for p in ("raw", "brax", "ours0", "ours") if p not in args.skip]
-  for phase in phases:
-    print(f"[{env_name} x{num_envs}] {phase} ...", flush=True)
+  phases = [(p, "jax") for p in ("raw", "brax", "ours0", "ours") if p not in args.skip]
+  if "warp" in args.physics:
+    phases += [(p, "warp") for p in ("raw", "ours0", "ours") if p not in args.skip]
+  if "jax" not in args.physics:
+    phases = [(p, impl) for p, impl in phases if impl == "warp" or p == "brax"]
+  envs = {}
+  for phase, impl in phases:
+    key = phase if impl == "jax" else f"{phase}_{impl}"
+    print(f"[{env_name} x{num_envs}] {key} ...", flush=True)
+    icfg = cfg.replace(physics=impl)
     if phase == "raw":
-      row[phase] = bench_raw(env, num_envs, cfg.unroll_length * cfg.num_unrolls, args.repeats)
+      if impl not in envs:
+        envs[impl] = envs_mjx.make(env_name, physics=impl, worlds=num_envs)
+      row[key] = bench_raw(envs[impl], num_envs, cfg.unroll_length * cfg.num_unrolls, args.repeats)
     elif phase == "brax":
       try:
-        row[phase] = bench_brax(env, cfg, args.iterations)
+        row[key] = bench_brax(envs_mjx.make(env_name), cfg, args.iterations)
       except Exception as e:  # report, don't lose the other phases
-        row[phase] = {"error": f"{type(e).__name__}: {e}"[:500]}
+        row[key] = {"error": f"{type(e).__name__}: {e}"[:500]}
     elif phase == "ours0":
-      row[phase] = bench_ours(cfg.replace(posterior_weight=0.0), args.iterations, args.repeats)
+      row[key] = bench_ours(icfg.replace(posterior_weight=0.0), args.iterations, args.repeats)
     else:
-      row[phase] = bench_ours(cfg, args.iterations, args.repeats, stages=True)
-    r = row[phase]
+      row[key] = bench_ours(icfg, args.iterations, args.repeats, stages=True)
+    r = row[key]
     print(
-      f"[{env_name} x{num_envs}] {phase} (at {time.perf_counter() - _T0:.0f} s): "
+      f"[{env_name} x{num_envs}] {key} (at {time.perf_counter() - _T0:.0f} s): "
       f"{r.get('env_steps_per_s', float('nan')):,.0f} "
       f"env steps/s, compile {r.get('compile_s', float('nan')):.1f}s"
       + (f", {r['error']}" if "error" in r else "")
@@ -250,34 +264,38 @@ def add_ratios(row: dict) -> None:
     row["ours0_over_brax"] = sps.get("ours0", float("nan")) / sps["brax"]
   if sps.get("ours") and sps.get("raw"):
     row["ours_over_raw"] = sps["ours"] / sps["raw"]
+  warp = {p: (row.get(p) or {}).get("env_steps_per_s") for p in ("raw_warp", "ours_warp")}
+  if warp["ours_warp"] and sps.get("brax"):
+    row["ours_warp_over_brax"] = warp["ours_warp"] / sps["brax"]
+  if warp["ours_warp"] and warp["raw_warp"]:
+    row["ours_warp_over_raw_warp"] = warp["ours_warp"] / warp["raw_warp"]
 
 
 def print_table(rows: list[dict]) -> None:
   hdr = (
-    f"{'env':16s} {'envs':>6s} {'raw sps':>10s} {'brax sps':>10s} {'ours0 sps':>10s} "
-    f"{'ours sps':>10s} {'ours/brax':>9s} {'ours/raw':>8s} {'compile ours':>12s} "
-    f"{'compile brax':>12s} {'peak MiB':>9s}"
+    f"{'env':16s} {'envs':>6s} {'physics':>7s} {'raw sps':>10s} {'brax sps':>10s} "
+    f"{'ours0 sps':>10s} {'ours sps':>10s} {'ours/brax':>9s} {'ours/raw':>8s} "
+    f"{'compile ours':>12s} {'compile brax':>12s} {'peak MiB':>9s}"
   )
   print(hdr)
   for r in rows:
+    for impl in ("jax", "warp"):
+      sfx = "" if impl == "jax" else "_warp"
+      if impl == "warp" and f"ours{sfx}" not in r and f"raw{sfx}" not in r:
+        continue
 
-    def g(p, k="env_steps_per_s", r=r):
-      return r.get(p, {}).get(k, float("nan"))
+      def g(p, k="env_steps_per_s", r=r):
+        return (r.get(p) or {}).get(k, float("nan"))
 
-    peak = max(
-      [
-        v
-        for v in (g(p, "peak_bytes") for p in ("raw", "brax", "ours0", "ours"))
-        if isinstance(v, int | float) and v == v
-      ]
-      or [float("nan")]
-    )
-    print(
-      f"{r['env']:16s} {r['num_envs']:6d} {g('raw'):10.0f} {g('brax'):10.0f} {g('ours0'):10.0f} "
-      f"{g('ours'):10.0f} {r.get('ours_over_brax', float('nan')):9.2f} "
-      f"{r.get('ours_over_raw', float('nan')):8.2f} {g('ours', 'compile_s'):12.1f} "
-      f"{g('brax', 'compile_s'):12.1f} {peak / 2**20:9.0f}"
-    )
+      peaks = [g(p, "peak_bytes") for p in (f"raw{sfx}", "brax", f"ours0{sfx}", f"ours{sfx}")]
+      peak = max([v for v in peaks if isinstance(v, int | float) and v == v] or [float("nan")])
+      raw, ours = g(f"raw{sfx}"), g(f"ours{sfx}")
+      print(
+        f"{r['env']:16s} {r['num_envs']:6d} {impl:>7s} {raw:10.0f} {g('brax'):10.0f} "
+        f"{g(f'ours0{sfx}'):10.0f} {ours:10.0f} {ours / g('brax'):9.2f} {ours / raw:8.2f} "
+        f"{g(f'ours{sfx}', 'compile_s'):12.1f} {g('brax', 'compile_s'):12.1f} "
+        f"{peak / 2**20:9.0f}"
+      )
 
 
 def plot_scaling(rows: list[dict], path: str, device: str) -> None:
@@ -322,6 +340,13 @@ def main(argv=None) -> int:
   p.add_argument("--batch-size", type=int, default=0)
   p.add_argument("--num-minibatches", type=int, default=0)
   p.add_argument("--skip", nargs="*", default=[], choices=["raw", "brax", "ours0", "ours"])
+  p.add_argument(
+    "--physics",
+    nargs="+",
+    default=["jax"],
+    choices=IMPLEMENTATIONS,
+    help="implementations of raw, ours0 and ours (Brax's PPO runs on JAX physics)",
+  )
   p.add_argument(
     "--cpu-small",
     action="store_true",
