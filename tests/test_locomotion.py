@@ -27,6 +27,7 @@ METRICS = {
     "x_velocity",
     "y_velocity",
     "forward_reward",
+    "physics_overflow",
   },
   "walker2d_speed": {
     "reward_forward",
@@ -36,6 +37,7 @@ METRICS = {
     "y_position",
     "x_velocity",
     "forward_reward",
+    "physics_overflow",
   },
   "humanoid_speed": {
     "forward_reward",
@@ -47,6 +49,7 @@ METRICS = {
     "distance_from_origin",
     "x_velocity",
     "y_velocity",
+    "physics_overflow",
   },
 }
 # Metrics whose sum is the reward (control/contact metrics are stored negated, as in Brax).
