@@ -52,8 +52,14 @@ def test_a_warp_measurement_gets_its_own_rows_against_the_same_brax(tmp_path):
   row = {
     "env": "ant_direction",
     "num_envs": 4096,
-    **{p: {"env_steps_per_s": v} for p, v in [("raw", 8.0), ("brax", 2.0), ("ours0", 1.5), ("ours", 1.0)]},
-    **{p: {"env_steps_per_s": v} for p, v in [("raw_warp", 10.0), ("ours0_warp", 7.0), ("ours_warp", 6.0)]},
+    **{
+      p: {"env_steps_per_s": v}
+      for p, v in [("raw", 8.0), ("brax", 2.0), ("ours0", 1.5), ("ours", 1.0)]
+    },
+    **{
+      p: {"env_steps_per_s": v}
+      for p, v in [("raw_warp", 10.0), ("ours0_warp", 7.0), ("ours_warp", 6.0)]
+    },
   }
   (tmp_path / "gpu").mkdir()
   (tmp_path / "gpu" / "throughput_ant_direction_gpu.json").write_text(
