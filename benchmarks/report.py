@@ -478,7 +478,7 @@ def readme_timings(results_dir: str) -> str:
       parts.append(text)
     if parts:
       lines += _wrap(
-        f"Measured on this project's {where} machine ([{rel}](benchmarks/{rel})): "
+        f"Measured on this project's {where} machine ([benchmarks/{rel}](benchmarks/{rel})): "
         + "; ".join(parts)
         + "."
       )

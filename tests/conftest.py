@@ -3,6 +3,7 @@ once per session and reused by every test that asks for it."""
 
 import functools
 import os
+import signal
 
 # Tests compile many MJX programs and run each only briefly: LLVM's backend optimizations cost
 # more compile time than they save at run time here. Set before jax creates its CPU client.
@@ -16,6 +17,7 @@ import pytest  # noqa: E402
 
 import envs_mjx  # noqa: E402
 import inforl_jax  # noqa: E402
+from inforl_jax import training  # noqa: E402
 
 # Physics-free envs for fast wrapper/trainer tests (tests/toy_env.py); registered here only.
 # toy_cost: every action costs reward, so only the posterior reward makes a code worth using.
@@ -79,3 +81,22 @@ def _compiled(name: str):
 def compiled_env():
   """`compiled_env(name) -> (env, jit_reset, jit_step)`, cached across the session."""
   return _compiled
+
+
+@pytest.fixture
+def sigterm_at_row(monkeypatch):
+  """`sigterm_at_row(it)`: the process gets SIGTERM (a time limit) as training logs iteration
+  `it`'s row; returns a function that disarms it (before a `--resume`)."""
+
+  def arm(iteration: int):
+    real_row = training.chunk_row
+
+    def row_then_sigterm(metrics, it, *a, **k):
+      if it == iteration:
+        os.kill(os.getpid(), signal.SIGTERM)
+      return real_row(metrics, it, *a, **k)
+
+    monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
+    return lambda: monkeypatch.setattr(training, "chunk_row", real_row)
+
+  return arm

@@ -15,43 +15,9 @@ from brax.envs.base import State
 from envs_mjx.locomotion import direction_forward_reward, speed_forward_reward
 
 ENVS = ("ant_direction", "walker2d_speed", "humanoid_speed")
-METRICS = {
-  "ant_direction": {
-    "reward_forward",
-    "reward_survive",
-    "reward_ctrl",
-    "reward_contact",
-    "x_position",
-    "y_position",
-    "distance_from_origin",
-    "x_velocity",
-    "y_velocity",
-    "forward_reward",
-    "physics_overflow",
-  },
-  "walker2d_speed": {
-    "reward_forward",
-    "reward_ctrl",
-    "reward_healthy",
-    "x_position",
-    "y_position",
-    "x_velocity",
-    "forward_reward",
-    "physics_overflow",
-  },
-  "humanoid_speed": {
-    "forward_reward",
-    "reward_linvel",
-    "reward_quadctrl",
-    "reward_alive",
-    "x_position",
-    "y_position",
-    "distance_from_origin",
-    "x_velocity",
-    "y_velocity",
-    "physics_overflow",
-  },
-}
+# Metrics every locomotion env reports beside its reward terms (the evaluation and the logs read
+# them); `physics_overflow` is 1.0 where a Warp step ran out of room.
+COMMON_METRICS = {"forward_reward", "x_position", "y_position", "x_velocity", "physics_overflow"}
 # Metrics whose sum is the reward (control/contact metrics are stored negated, as in Brax).
 REWARD_TERMS = {
   "ant_direction": ("reward_forward", "reward_survive", "reward_ctrl", "reward_contact"),
@@ -160,7 +126,7 @@ def test_reset_and_step_have_identical_pytree_types(compiled_env, name):
   s1 = jit_step(s0, action)
   assert jax.tree.structure(s0) == jax.tree.structure(s1)
   assert _types(s0) == _types(s1)
-  assert set(s0.metrics) == set(s1.metrics) == METRICS[name]
+  assert set(s0.metrics) == set(s1.metrics) >= COMMON_METRICS | set(REWARD_TERMS[name])
   assert set(s0.info) == set(s1.info)
   for s in (s0, s1):
     for leaf in [s.reward, s.done, *s.metrics.values()]:

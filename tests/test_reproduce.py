@@ -3,29 +3,21 @@ every point evaluated and scored, seed 0 shipped, and results/README.md written 
 
 import json
 import os
-import signal
 
 import numpy as np
 import pytest
 
-from inforl_jax import presets, report, reproduce, training
+from inforl_jax import presets, report, reproduce
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def test_reproduce_trains_the_seeds_and_the_twin_evaluates_and_ships_seed_0(tmp_path, capsys):
-  results = tmp_path / "results"
-  flags = [
-    "--seeds",
-    "0",
-    "1",
-    "--lambda0",
-    "--total-steps",
-    "2560",
-    "--num-envs",
-    "16",
+def _flags(seeds, total_steps, out, results) -> list[str]:
+  """The reproduce command's flags for a toy run: 16 envs, no project README written."""
+  seeds = [str(s) for s in seeds]
+  return ["--seeds", *seeds, "--total-steps", str(total_steps), "--num-envs", "16"] + [
     "--out",
-    str(tmp_path / "runs"),
+    str(out),
     "--name",
     "rep",
     "--results",
@@ -33,6 +25,11 @@ def test_reproduce_trains_the_seeds_and_the_twin_evaluates_and_ships_seed_0(tmp_
     "--readme",
     "",
   ]
+
+
+def test_reproduce_trains_the_seeds_and_the_twin_evaluates_and_ships_seed_0(tmp_path, capsys):
+  results = tmp_path / "results"
+  flags = [*_flags([0, 1], 2560, tmp_path / "runs", results), "--lambda0"]
   assert reproduce.main(["toy_point", *flags]) == 0
   sweep = tmp_path / "runs" / "rep"
   assert sorted(os.listdir(sweep)) == [
@@ -121,38 +118,16 @@ def test_readme_shows_the_recipes_and_the_shipped_results_as_the_files_say():
   assert section.rstrip("\n") == report.readme_summary(os.path.join(ROOT, "results"))
 
 
-def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, monkeypatch, capsys):
+def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigterm_at_row, capsys):
   """A time limit (SIGTERM) stops the sweep after a chunk, with nothing shipped; `--resume`
   trains it to the end, evaluates every point and ships, as an uninterrupted run would."""
-  real_row = training.chunk_row
-
-  def row_then_sigterm(metrics, it, *a, **k):
-    if it == 5:
-      os.kill(os.getpid(), signal.SIGTERM)
-    return real_row(metrics, it, *a, **k)
-
-  monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
+  disarm = sigterm_at_row(5)
   results = tmp_path / "results"
-  flags = [
-    "--seeds",
-    "0",
-    "--total-steps",
-    "12800",
-    "--num-envs",
-    "16",
-    "--out",
-    str(tmp_path),
-    "--name",
-    "rep",
-    "--results",
-    str(results),
-    "--readme",
-    "",
-  ]
+  flags = _flags([0], 12800, tmp_path, results)
   assert reproduce.main(["toy_point", *flags]) == 0
   assert "continue with python -m inforl_jax.reproduce --resume" in capsys.readouterr().out
   assert not results.exists()
-  monkeypatch.setattr(training, "chunk_row", real_row)
+  disarm()
   sweep = str(tmp_path / "rep")
   assert reproduce.main(["--resume", sweep, "--results", str(results), "--readme", ""]) == 0
   table = json.loads((results / "toy_point" / "seeds.json").read_text())

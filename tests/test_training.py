@@ -16,7 +16,7 @@ import pytest
 
 import envs_mjx
 import inforl_jax
-from inforl_jax import checkpoint, training
+from inforl_jax import checkpoint
 
 from conftest import MJX_ENVS, TINY_NETS, tiny_config, toy_config, toy_cost_config
 
@@ -258,17 +258,10 @@ def test_chunk_output_state_has_init_types_so_the_host_loop_compiles_once():
     assert run._cache_size() == 1
 
 
-def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, monkeypatch):
+def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, sigterm_at_row):
   """`timeout` or a cluster preemption sends SIGTERM: the run finishes its chunk, checkpoints,
   records that it stopped early, and `--resume` then completes it."""
-  real_row = training.chunk_row
-
-  def row_then_sigterm(metrics, it, *a, **k):
-    if it == 2:
-      os.kill(os.getpid(), signal.SIGTERM)
-    return real_row(metrics, it, *a, **k)
-
-  monkeypatch.setattr(training, "chunk_row", row_then_sigterm)
+  disarm = sigterm_at_row(2)
   cfg = toy_config(
     out=str(tmp_path), run_name="r", total_steps=16 * 2 * 4 * 5, checkpoint_every=100
   )
@@ -281,7 +274,7 @@ def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, m
   assert info["stopped_early"] and info["iteration"] == 2
   assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler was put back
 
-  monkeypatch.setattr(training, "chunk_row", real_row)
+  disarm()
   s = inforl_jax.train(resume=str(run), quiet=True, evaluate=False)
   assert s["final"]["iteration"] == 5 and not s["final"].get("stopped_early")
   assert checkpoint.latest_step(str(run / "checkpoints")) == 5
