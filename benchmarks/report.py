@@ -188,6 +188,12 @@ def _newest_first(entries: list[tuple]) -> list[tuple]:
   return dated + sorted((e for e in entries if not e[0]), key=lambda e: e[1])
 
 
+def _dated(files, key: str) -> list[tuple]:
+  """(when, path, meta, data[key]) of each (path, name, data) file, newest first."""
+  entries = [(_when(n, d.get("meta", {})), rel, d.get("meta", {}), d[key]) for rel, n, d in files]
+  return _newest_first(entries)
+
+
 def _kind(name: str, data) -> str:
   if not isinstance(data, dict):
     return "other"
@@ -318,12 +324,8 @@ def _update_path(files) -> list[str]:
     "compile s",
     "file",
   ]
-  entries = []
-  for rel, name, data in files:
-    meta = data.get("meta", {})
-    entries.append((_when(name, meta), rel, meta, data["variants"]))
   rows = []
-  for when, rel, meta, variants in _newest_first(entries):
+  for when, rel, meta, variants in _dated(files, "variants"):
     base = _sps(variants.get("baseline"))
     for variant, v in variants.items():
       ms = {
@@ -346,12 +348,8 @@ def _update_path(files) -> list[str]:
 def _profile(files) -> list[str]:
   header = ["date", "env", "device", "variant", "stage", "envs"]
   header += [label for _, label, _ in STAGE_FIELDS] + ["file"]
-  entries = []
-  for rel, name, data in files:
-    meta = data.get("meta", {})
-    entries.append((_when(name, meta), rel, meta, data["runs"]))
   rows = []
-  for when, rel, meta, runs in _newest_first(entries):
+  for when, rel, meta, runs in _dated(files, "runs"):
     for variant, run in runs.items():
       envs = _cell(run.get("config", {}).get("num_envs"), "{:,}")
       for stage, s in run.get("stages", {}).items():

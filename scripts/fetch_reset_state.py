@@ -1,7 +1,7 @@
 """Recomputes the Fetch reset constants of envs_mjx/fetch.py and checks them against FetchReach.
 
-    /work/venv/bin/python scripts/fetch_reset_state.py           # print constants + comparison
-    /work/venv/bin/python scripts/fetch_reset_state.py --check   # exit 1 if fetch.py is stale
+    python scripts/fetch_reset_state.py           # print constants + comparison
+    python scripts/fetch_reset_state.py --check   # exit 1 if fetch.py is stale
 
 Runs FetchReach's `_env_setup` with native MuJoCo on envs_mjx/assets/fetch_reach.xml (see
 `envs_mjx.fetch.compute_reset_state`), prints the result as Python literals to paste into
