@@ -346,6 +346,11 @@ def readme_summary(results: str) -> str:
       f"| `{name}` | {len(met)} of {len(rows)} (seeds {', '.join(map(str, met)) or '–'})"
       f" | {_met(med) if med else '–'} | {trained} | {figs} |"
     )
+  if len(lines) == 2:
+    return (
+      "No env has a per-seed table from the reproduce command yet; the runs shipped so far, "
+      f"made otherwise and marked so, are in [{base}/README.md]({base}/README.md)."
+    )
   return "\n".join(lines)
 
 
