@@ -217,23 +217,34 @@ def run_one(env_name: str, num_envs: int, args, save=lambda row: None) -> dict:
     cfg = cfg.replace(batch_size=num_envs // cfg.num_minibatches)
   cfg = cfg.resolved()
   row: dict = {"env": env_name, "num_envs": num_envs, "config": dataclasses.asdict(cfg)}
-  phases = [(p, "jax") for p in ("raw", "brax", "ours0", "ours") if p not in args.skip]
-  if "warp" in args.physics:
-    phases += [(p, "warp") for p in ("raw", "ours0", "ours") if p not in args.skip]
-  if "jax" not in args.physics:
-    phases = [(p, impl) for p, impl in phases if impl == "warp" or p == "brax"]
-  envs = {}
+  # Brax's PPO runs once, on JAX physics, whichever implementations are measured.
+  phases = [
+    (p, impl)
+    for impl in args.physics
+    for p in ("raw", "brax", "ours0", "ours")
+    if p not in args.skip and not (p == "brax" and impl != "jax")
+  ]
+  if "brax" not in args.skip and "jax" not in args.physics:
+    phases.insert(0, ("brax", "jax"))
+  envs: dict = {}
+
+  def env_of(impl: str):
+    """One env instance per physics, shared by its phases (Brax's PPO steps JAX's)."""
+    if impl not in envs:
+      envs[impl] = envs_mjx.make(env_name, physics=impl, worlds=num_envs)
+    return envs[impl]
+
   for phase, impl in phases:
     key = phase if impl == "jax" else f"{phase}_{impl}"
     print(f"[{env_name} x{num_envs}] {key} ...", flush=True)
     icfg = cfg.replace(physics=impl)
     if phase == "raw":
-      if impl not in envs:
-        envs[impl] = envs_mjx.make(env_name, physics=impl, worlds=num_envs)
-      row[key] = bench_raw(envs[impl], num_envs, cfg.unroll_length * cfg.num_unrolls, args.repeats)
+      row[key] = bench_raw(
+        env_of(impl), num_envs, cfg.unroll_length * cfg.num_unrolls, args.repeats
+      )
     elif phase == "brax":
       try:
-        row[key] = bench_brax(envs_mjx.make(env_name), cfg, args.iterations)
+        row[key] = bench_brax(env_of("jax"), cfg, args.iterations)
       except Exception as e:  # report, don't lose the other phases
         row[key] = {"error": f"{type(e).__name__}: {e}"[:500]}
     elif phase == "ours0":
