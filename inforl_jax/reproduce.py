@@ -20,6 +20,7 @@ again with lambda = 0, the twin that shows the code ignored) in `<out>/<env>-rep
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -37,6 +38,22 @@ from inforl_jax.presets import POSTERIORS, config_for
 from inforl_jax.sweep import resume_sweep, sweep_points
 
 SEEDS = (0, 1, 2)
+COMMAND_FILE = "reproduce.json"
+"""In the sweep directory: the command that started it, so that a resumed reproduce ships
+under the command a user would type, not `--resume`."""
+
+
+def _save_command(sweep_dir: str, command: str) -> None:
+  os.makedirs(sweep_dir, exist_ok=True)
+  report.write_json(os.path.join(sweep_dir, COMMAND_FILE), {"command": command})
+
+
+def _started_with(sweep_dir: str, fallback: str) -> str:
+  path = os.path.join(sweep_dir, COMMAND_FILE)
+  if not os.path.exists(path):
+    return fallback
+  with open(path) as f:
+    return json.load(f)["command"]
 
 
 def points(
@@ -167,6 +184,7 @@ def main(argv=None) -> int:
     if a.resume:
       rows = resume_sweep(a.resume, evaluate=True, quiet=a.quiet)
       sweep_dir = a.resume
+      command = _started_with(sweep_dir, command)
     else:
       if a.env is None:
         raise ConfigError("give an env (python -m inforl_jax.reproduce ENV) or --resume SWEEP_DIR")
@@ -188,6 +206,9 @@ def main(argv=None) -> int:
           f"each, as one program on {jax.devices()[0].device_kind}",
           flush=True,
         )
+      if os.path.exists(os.path.join(sweep_dir, "sweep.json")):
+        raise ConfigError(f"{sweep_dir} already holds a sweep: pick another --name")
+      _save_command(sweep_dir, command)
       rows = sweep_points(pts, sweep_dir, evaluate=True, quiet=a.quiet)
   except (ConfigError, checkpoint.CheckpointError) as e:
     err(str(e))

@@ -33,6 +33,7 @@ def test_reproduce_trains_the_seeds_and_the_twin_evaluates_and_ships_seed_0(tmp_
   assert reproduce.main(["toy_point", *flags]) == 0
   sweep = tmp_path / "runs" / "rep"
   assert sorted(os.listdir(sweep)) == [
+    "reproduce.json",
     "s0-pw0",
     "s0-pw1",
     "s1-pw1",
@@ -120,7 +121,8 @@ def test_readme_shows_the_recipes_and_the_shipped_results_as_the_files_say():
 
 def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigterm_at_row, capsys):
   """A time limit (SIGTERM) stops the sweep after a chunk, with nothing shipped; `--resume`
-  trains it to the end, evaluates every point and ships, as an uninterrupted run would."""
+  trains it to the end, evaluates every point and ships, as an uninterrupted run would, under
+  the command that started it."""
   disarm = sigterm_at_row(5)
   results = tmp_path / "results"
   flags = _flags([0], 12800, tmp_path, results)
@@ -132,4 +134,5 @@ def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigt
   assert reproduce.main(["--resume", sweep, "--results", str(results), "--readme", ""]) == 0
   table = json.loads((results / "toy_point" / "seeds.json").read_text())
   assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 12800)]
-  assert table["command"].startswith("python -m inforl_jax.reproduce --resume")
+  # shipped under the command that started it, which a user can run again
+  assert table["command"] == "python -m inforl_jax.reproduce toy_point " + " ".join(flags)
