@@ -1,0 +1,50 @@
+"""Presets: every env's recipe is a valid config within the budget, `posterior="paper"` changes
+only the posterior, and every departure from the paper is named in the README's table."""
+
+import dataclasses
+
+import pytest
+
+import envs_mjx
+from inforl_jax import presets
+from inforl_jax.config import ConfigError
+
+PAPER_ENVS = [n for n in envs_mjx.names() if n in presets.BRAX]
+
+
+def test_every_paper_env_has_a_recipe_within_the_budget():
+  assert set(PAPER_ENVS) == set(presets.RECIPES)
+  for env in PAPER_ENVS:
+    cfg = presets.config_for(env)
+    assert cfg.total_steps <= 25_000_000, env
+    assert cfg.posterior_weight > 0, env
+
+
+@pytest.mark.parametrize("env", PAPER_ENVS)
+def test_paper_posterior_changes_the_posterior_only(env):
+  recipe, paper = presets.config_for(env), presets.config_for(env, "paper")
+  for name, value in presets.PAPER_POSTERIOR.items():
+    assert getattr(paper, name) == value, name
+  assert presets.deviations(paper) == {}
+  others = [f.name for f in dataclasses.fields(recipe) if f.name not in presets.PAPER_POSTERIOR]
+  assert {n: getattr(recipe, n) for n in others} == {n: getattr(paper, n) for n in others}
+
+
+def test_every_departure_is_named_in_the_recipe_table():
+  table = presets.recipe_table()
+  rows = {line.split("|")[1].strip(): line for line in table.splitlines()[2:]}
+  for env in PAPER_ENVS:
+    for name, why in presets.deviations(presets.config_for(env)).items():
+      assert f"`{name}`" in rows and why in rows[f"`{name}`"], (env, name)
+  # a setting no recipe changes has no column with a value
+  for name in presets.DEVIATIONS:
+    used = any(name in presets.deviations(presets.config_for(e)) for e in PAPER_ENVS)
+    cells = [c.strip() for c in rows[f"`{name}`"].split("|")[2:-2]]
+    assert used == any(c != "–" for c in cells), name
+
+
+def test_bad_env_or_posterior_says_what_is_valid():
+  with pytest.raises(ConfigError, match="valid names"):
+    presets.preset("ant_directio")
+  with pytest.raises(ConfigError, match="posterior must be one of"):
+    presets.preset(PAPER_ENVS[0], "papr")
