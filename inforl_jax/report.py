@@ -1,6 +1,7 @@
 """The shipped results, scored against the reproduction's targets, as `results/README.md`.
 
-    python -m inforl_jax.report [RESULTS_DIR]          # rewrites RESULTS_DIR/README.md
+    python -m inforl_jax.report [RESULTS_DIR]          # rewrites RESULTS_DIR/README.md and
+                                                       # README.md's results and recipes
     python -m inforl_jax.report [RESULTS_DIR] --check  # exit 1 if it is out of date
 
 Every number comes from a file: each shipped run's `eval/evaluation.json`, `config.json` and
@@ -19,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from inforl_jax import rundir
+from inforl_jax import presets, rundir
 
 SEEDS_FILE = "seeds.json"
 README = "README.md"
@@ -363,14 +364,14 @@ def main(argv=None) -> int:
   p.add_argument(
     "--readme",
     default="README.md",
-    help="the project README whose results section is also written ('' = none)",
+    help="the project README whose results and recipe sections are also written ('' = none)",
   )
   a = p.parse_args(argv)
   return write_pages(
     os.path.join(a.results, README),
     render(a.results),
     a.readme,
-    {"results": readme_summary(a.results)},
+    {"results": readme_summary(a.results), "recipes": presets.recipe_table()},
     a.check,
     f"python -m inforl_jax.report {a.results}",
   )

@@ -136,3 +136,17 @@ def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigt
   assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 12800)]
   # shipped under the command that started it, which a user can run again
   assert table["command"] == "python -m inforl_jax.reproduce toy_point " + " ".join(flags)
+
+
+def test_report_writes_the_readme_sections_and_check_finds_them_stale(tmp_path, capsys):
+  results, readme = tmp_path / "results", tmp_path / "README.md"
+  results.mkdir()
+  old = "".join(f"<!-- {n}:begin -->\nold\n<!-- {n}:end -->\n" for n in ("results", "recipes"))
+  readme.write_text("# a project\n" + old)
+  assert report.main([str(results), "--readme", str(readme), "--check"]) == 1
+  out = capsys.readouterr().out
+  assert "README.md (results)" in out and "README.md (recipes)" in out
+  assert readme.read_text() == "# a project\n" + old  # --check writes nothing
+  assert report.main([str(results), "--readme", str(readme)]) == 0
+  assert presets.recipe_table() in readme.read_text()
+  assert report.main([str(results), "--readme", str(readme), "--check"]) == 0
