@@ -74,9 +74,9 @@ def add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(flag, **kw, help=text.replace("%", "%%"))
 
 
-def config_from_args(args: argparse.Namespace) -> Config:
+def config_from_args(args: argparse.Namespace, lambdas=None) -> Config:
   """The resolved config of the flags that were given over the env's recipe (`--posterior`);
-  prints the device and the budget."""
+  prints the device, the budget and lambda (`lambdas`, a sweep's values, if given)."""
   user = {
     f.name: (tuple(v) if isinstance(v, list) else v)
     for f in dataclasses.fields(Config)
@@ -87,7 +87,8 @@ def config_from_args(args: argparse.Namespace) -> Config:
   parallel.select_device(cfg.device)
   print(
     f"{env} ({args.posterior} posterior): {cfg.num_envs} envs, {cfg.total_steps:,} steps, "
-    f"lambda {cfg.posterior_weight:g}, on {jax.devices()[0].device_kind} x{jax.device_count()}",
+    f"lambda {', '.join(f'{w:g}' for w in (lambdas or [cfg.posterior_weight]))}, "
+    f"on {jax.devices()[0].device_kind} x{jax.device_count()}",
     flush=True,
   )
   return cfg

@@ -577,7 +577,7 @@ def main(argv=None) -> int:
         quiet=args.quiet,
       )
     else:
-      cfg = cli.config_from_args(args)
+      cfg = cli.config_from_args(args, lambdas=args.posterior_weights)
       rows = sweep(
         cfg,
         seeds=args.seeds or [0],

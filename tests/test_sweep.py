@@ -118,6 +118,7 @@ def test_sweep_command_line(tmp_path, capsys):
   assert main(args + ["--seeds", "0", "--posterior-weights", "0", "2", "--name", "cli"]) == 0
   out = capsys.readouterr().out
   assert "2 points (seed, posterior_weight)" in out and (tmp_path / "cli" / "sweep.csv").exists()
+  assert "16 envs, 128 steps, lambda 0, 2, on" in out  # the sweep's lambdas, not the recipe's
   assert main(args + ["--seeds", "0", "0", "--name", "dup"]) == 2
   assert "repeated points" in capsys.readouterr().err
   assert main(["--env", "bogus", "--out", str(tmp_path)]) == 2
