@@ -161,7 +161,8 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
   Action [4] in [-1, 1] (clipped): mocap offset (x, y, z) * 0.05 m from the gripper; a[3] ignored.
   state.info: `grip_pos` [3], `goals` [N, 3].
   state.metrics: `distance` (to the nearest goal), `nearest_goal` (its index, float32),
-    `success` (1.0 if distance < 0.05, else 0.0), `physics_overflow` (see `envs_mjx.physics`).
+    `success` (1.0 if distance < 0.05, else 0.0), `grip_x`, `grip_y`, `grip_z` (the grip
+    position, m), `physics_overflow` (see `envs_mjx.physics`).
   `done` is always 0: episodes end by truncation after `episode_length` steps, done by the
   trainer's episode wrapper.
 
@@ -350,6 +351,9 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
       "distance": distance,
       "nearest_goal": nearest.astype(jnp.float32),
       "success": (distance < DISTANCE_THRESHOLD).astype(jnp.float32),
+      "grip_x": grip[0],
+      "grip_y": grip[1],
+      "grip_z": grip[2],
       physics_impl.OVERFLOW_METRIC: physics_impl.overflowed(ps),
     }
     info = {"grip_pos": grip, "goals": goals}

@@ -14,6 +14,7 @@ import pytest
 
 import envs_mjx
 import inforl_jax
+from envs_mjx import fetch
 from inforl_jax import checkpoint, rundir
 from inforl_jax import evaluate as cli
 from inforl_jax.evaluation import analysis, figures, plan, run, video
@@ -225,6 +226,9 @@ def test_goal_analysis_and_confusion_figure(tmp_path):
   goal = np.where(
     rng.uniform(size=k.size) < 0.8, np.array([3, 1, 0, 2])[k], rng.integers(0, 4, k.size)
   ).astype(float)
+  goals = fetch.goal_layout(4)
+  ends = goals[goal.astype(int)] + rng.normal(0, 0.01, (k.size, 3))
+  ends_xyz = dict(zip(("end_x", "end_y", "end_z"), ends.T, strict=True))
   a = analysis.analyse(
     _features(goal, k.size, rng, success=np.ones(k.size), final_distance=np.zeros(k.size)),
     p,
@@ -239,6 +243,21 @@ def test_goal_analysis_and_confusion_figure(tmp_path):
   figs = figures.make_figures(_res(a, p, outcome, "fetch_reach_4goal"), str(tmp_path))
   assert figs == ["confusion_matrix.png", "return_and_length_vs_code.png"]
   assert all(os.path.getsize(tmp_path / f) > 10_000 for f in figs)
+  # with the grip position at the end of every episode: each code's mean end, and a figure
+  b = analysis.analyse(
+    _features(
+      goal, k.size, rng, success=np.ones(k.size), final_distance=np.zeros(k.size), **ends_xyz
+    ),
+    p,
+    outcome,
+    num_classes=4,
+  )
+  np.testing.assert_allclose(b["per_code"]["end_position_mean"], ends.reshape(4, 50, 3).mean(1))
+  res = _res(b, p, outcome, "fetch_reach_4goal")
+  res["env_info"]["goals"] = goals.tolist()
+  figs = figures.make_figures(res, str(tmp_path))
+  assert figs == ["confusion_matrix.png", "end_positions.png", "return_and_length_vs_code.png"]
+  assert os.path.getsize(tmp_path / "end_positions.png") > 10_000
 
 
 def test_video_without_gl_prints_one_message_and_skips(tmp_path, monkeypatch, capsys):

@@ -155,6 +155,7 @@ def _check_reward_and_metrics(env, state):
   nearest = int(state.metrics["nearest_goal"])
   assert state.metrics["nearest_goal"] == nearest and dists[nearest] <= dists.min() + 1e-6
   assert state.metrics["success"] == float(dists.min() < fetch.DISTANCE_THRESHOLD)
+  np.testing.assert_array_equal([state.metrics[f"grip_{a}"] for a in "xyz"], grip)
   assert state.done == 0.0
   n = env.n_goals
   np.testing.assert_allclose(state.obs[6 : 6 + 3 * n], goals.ravel())

@@ -52,7 +52,7 @@ def analyse(
     res_per[f"{k}_mean"], res_per[f"{k}_std"] = _stats(per[k])
     episodes[k] = per[k].tolist()
   res_per["nonfinite_episodes"] = per["nonfinite"].sum(1).astype(int).tolist()
-  for k in ("distance", "end_x", "end_y", "final_distance", "success"):
+  for k in ("distance", "end_x", "end_y", "end_z", "final_distance", "success"):
     if k in per:
       episodes[k] = per[k].tolist()
 
@@ -112,6 +112,9 @@ def analyse(
     )
     confusion = {"matrix": m.tolist(), "rows": "code (category index)", "columns": cols}
     res_per["outcome_distribution"] = (m / np.maximum(m.sum(1, keepdims=True), 1)).tolist()
+  if "end_z" in per:
+    ends = np.stack([per["end_x"], per["end_y"], per["end_z"]], -1)
+    res_per["end_position_mean"] = ends.mean(1).tolist()
   if "success" in per:
     res_per["success_rate"] = per["success"].mean(1).tolist()
     summary["success_rate"] = float(per["success"][inp].mean())

@@ -87,7 +87,8 @@ def rollout(
 def episode_features(traj: dict, outcome: Outcome, dt: float) -> dict:
   """Per-episode numbers `[E]` from a (numpy) rollout: `return`, `length` (alive steps),
   `posterior_accuracy`, `nonfinite`, `outcome`, plus `end_x`, `end_y`, `distance` (direction),
-  `success`, `final_distance` (goal)."""
+  `success`, `final_distance` and, where the env reports the grip position, `end_x`, `end_y`,
+  `end_z` (goal)."""
   alive = np.asarray(traj["alive"], np.float64)
   m = {k: np.asarray(v, np.float64) for k, v in traj["metrics"].items()}
   length = alive.sum(0)
@@ -121,6 +122,8 @@ def episode_features(traj: dict, outcome: Outcome, dt: float) -> dict:
       success=final("success"),
       final_distance=final("distance"),
     )
+    if "grip_x" in m:  # where each episode ends, to see where each code goes
+      f.update(end_x=final("grip_x"), end_y=final("grip_y"), end_z=final("grip_z"))
   else:
     f["outcome"] = final(outcome.metric)
   return f

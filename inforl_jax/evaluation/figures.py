@@ -229,6 +229,31 @@ def plot_confusion(res: dict, out_dir: str) -> str:
   return _save(fig, out_dir, "confusion_matrix.png")
 
 
+def plot_end_positions(res: dict, out_dir: str) -> str:
+  """Fetch: where every episode's gripper ends, coloured by code, seen from above (x, y) and
+  from the front (y, z), with the goals and their 5 cm success radius: what each code does."""
+  from matplotlib.patches import Circle
+
+  ep, goals = res["episodes"], np.asarray(res["env_info"]["goals"])
+  ends = np.stack([np.asarray(ep[k]) for k in ("end_x", "end_y", "end_z")], -1)  # [K, n, 3]
+  fig = _figure(10.0, 5.0)
+  for i, (a, b) in enumerate([(0, 1), (1, 2)]):
+    ax = fig.add_subplot(1, 2, i + 1)
+    for g, goal in enumerate(goals):
+      ax.add_patch(Circle((goal[a], goal[b]), 0.05, fill=False, ls="--", color="0.5"))
+      ax.plot(goal[a], goal[b], "k*", ms=12)
+      ax.annotate(f"goal {g}", (goal[a], goal[b]), xytext=(6, 6), textcoords="offset points")
+    for k, code in enumerate(res["codes"]):
+      ax.scatter(ends[k, :, a], ends[k, :, b], s=12, alpha=0.6, color=f"C{k}", label=f"code {code}")
+    ax.set_xlabel(f"grip {'xyz'[a]} (m)")
+    ax.set_ylabel(f"grip {'xyz'[b]} (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("from above" if i == 0 else "from the front", fontsize=9)
+  ax.legend(fontsize=8, loc="best")
+  fig.suptitle(_title(res, "where each episode ends"), fontsize=10)
+  return _save(fig, out_dir, "end_positions.png")
+
+
 def plot_return_and_length(res: dict, out_dir: str) -> str:
   """Per code: mean return +- std, mean episode length +- std (and success rate for Fetch)."""
   p = res["per_code"]
@@ -271,7 +296,8 @@ def make_figures(res: dict, out_dir: str) -> list[str]:
 
   continuous code: outcome vs code (figs. 3, 5), return and length vs code; ant also the two
   trajectory plots (fig. 4). categorical code: confusion matrix (fig. 6), return/length/success
-  per code, and outcome per code when the outcome is not a goal.
+  per code, outcome per code when the outcome is not a goal, and where episodes end when the
+  env reports the grip position (Fetch).
   """
   figs = []
   categorical = res["latent"]["kind"] == "categorical"
@@ -279,6 +305,8 @@ def make_figures(res: dict, out_dir: str) -> list[str]:
     figs.append(plot_confusion(res, out_dir))
   if not (categorical and res["outcome"]["kind"] == "goal"):
     figs.append(plot_outcome_vs_code(res, out_dir))
+  if "end_z" in res["episodes"] and "goals" in res.get("env_info", {}):
+    figs.append(plot_end_positions(res, out_dir))
   if "trajectories" in res:
     figs.append(plot_trajectories(res, out_dir, schedule=False))
     figs.append(plot_trajectories(res, out_dir, schedule=True))
