@@ -63,6 +63,9 @@ What each number in `evaluation.json` means (`summary`; `per_code` has the same 
                         always goes to one goal. `assignment[k]` = goal matched to code k. For a
                         non-goal outcome the classes are the K quantiles of the outcome.
   success_rate          Fetch: fraction of episodes that end within 5 cm of a goal (any goal).
+  end_position_mean     Fetch, per code: the mean grip position (m) at the episodes' last step
+                        (every episode's is in `episodes`, drawn in end_positions.png with the
+                        goals): where each code takes the gripper, at a goal or not.
   return_mean           mean undiscounted env return per episode (does every code still solve the
                         task?); `length_mean`: mean episode length in steps (healthy robots last
                         the whole episode).
