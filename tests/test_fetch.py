@@ -217,9 +217,8 @@ def test_reset_and_step_types(n, compiled_env):
     s = jit_step(s, jnp.asarray(a, jnp.float32))
   assert jax.tree.structure(s0) == jax.tree.structure(s)
   assert _tree_types(s0) == _tree_types(s)
-  assert (
-    set(s0.metrics) == set(s.metrics) == {"distance", "nearest_goal", "success", "physics_overflow"}
-  )
+  metrics = {"distance", "nearest_goal", "success", "grip_x", "grip_y", "grip_z"}
+  assert set(s0.metrics) == set(s.metrics) == metrics | {"physics_overflow"}
   assert set(s0.info) == set(s.info) == {"grip_pos", "goals"}
   assert s0.obs.shape == (6 + 6 * n,) and s0.obs.dtype == jnp.float32
   assert s0.info["goals"].shape == (n, 3) and s0.info["grip_pos"].shape == (3,)
