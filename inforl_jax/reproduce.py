@@ -35,7 +35,7 @@ from inforl_jax.config import Config, ConfigError
 from inforl_jax.export import export_run
 from inforl_jax.logger import err
 from inforl_jax.presets import POSTERIORS, config_for
-from inforl_jax.sweep import resume_sweep, sweep_points
+from inforl_jax.sweep import refuse_existing, resume_sweep, sweep_points
 
 SEEDS = (0, 1, 2)
 COMMAND_FILE = "reproduce.json"
@@ -206,8 +206,7 @@ def main(argv=None) -> int:
           f"each, as one program on {jax.devices()[0].device_kind}",
           flush=True,
         )
-      if os.path.exists(os.path.join(sweep_dir, "sweep.json")):
-        raise ConfigError(f"{sweep_dir} already holds a sweep: pick another --name")
+      refuse_existing(sweep_dir)  # before reproduce.json is written over
       _save_command(sweep_dir, command)
       rows = sweep_points(pts, sweep_dir, evaluate=True, quiet=a.quiet)
   except (ConfigError, checkpoint.CheckpointError) as e:

@@ -51,6 +51,9 @@ from inforl_jax.training import (
   warm_start_record,
 )
 
+TABLE_FILE = "sweep.json"
+"""The sweep directory's table, written when the sweep ends or stops: it marks a used name."""
+
 SWEPT = ("posterior_weight", "learning_rate", "posterior_learning_rate", "entropy_cost")
 """Config fields a sweep may vary besides the seed (the traced fields of `Hyper`)."""
 
@@ -174,8 +177,7 @@ def sweep_points(
   _check_one_program(points, sweep_dir)
   base = points[0]
   parallel.select_device(base.device)
-  if os.path.exists(os.path.join(sweep_dir, "sweep.json")):
-    raise ConfigError(f"{sweep_dir} already holds a sweep: pick another name")
+  refuse_existing(sweep_dir)
   varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
   run_dirs = [os.path.join(sweep_dir, point_name(p, varying)) for p in points]
   if len(set(run_dirs)) != len(run_dirs):
@@ -192,6 +194,12 @@ def sweep_points(
     evaluate=evaluate,
     quiet=quiet,
   )
+
+
+def refuse_existing(sweep_dir: str) -> None:
+  """ConfigError if `sweep_dir` already holds a sweep (its table), before anything is written."""
+  if os.path.exists(os.path.join(sweep_dir, TABLE_FILE)):
+    raise ConfigError(f"{sweep_dir} already holds a sweep: pick another name")
 
 
 def _check_one_program(points: Sequence[Config], where: str) -> None:
@@ -478,7 +486,7 @@ def write_table(sweep_dir: str, rows: list[dict], varying: Sequence[str]) -> Non
     "jax": jax.__version__,
     "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
   }
-  with open(os.path.join(sweep_dir, "sweep.json"), "w") as f:
+  with open(os.path.join(sweep_dir, TABLE_FILE), "w") as f:
     json.dump({"meta": meta, "varying": list(varying), "rows": rows}, f, indent=1)
   plot_table(rows, varying, os.path.join(sweep_dir, "sweep.png"))
 
