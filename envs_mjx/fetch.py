@@ -83,6 +83,9 @@ ACTION_SCALE = 0.05
 """FetchReach's `pos_ctrl *= 0.05`: metres of mocap offset per unit action."""
 EPISODE_LENGTH = 50
 """FetchReach's max_episode_steps."""
+NEAREST_GOAL_SCALE = 0.1
+"""Length (m) of `nearest_goal_features`' softmax: 5 cm nearer one of two goals 30 cm apart
+than the other (the middle of them at the start) gives it 0.95."""
 _ROT_CTRL = np.array([1.0, 0.0, 1.0, 0.0], np.float32)
 _SETUP_TARGET_OFFSET = np.array([-0.498, 0.005, -0.431 + 0.2])  # gripper_extra_height = 0.2
 
@@ -229,6 +232,14 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
   def goals(self) -> np.ndarray:
     """(N, 3) float32 goal positions, in observation order."""
     return self._goals.copy()
+
+  def nearest_goal_features(self, obs: jax.Array) -> jax.Array:
+    """How much nearer the grip is to each goal than to the others: softmax over goals of
+    -|grip - goal|^2 / NEAREST_GOAL_SCALE^2, from the raw observation `[..., obs_size]`, as
+    `[..., N]`. Near 1 for the nearest goal anywhere well inside its half (its cell), so only
+    going to different goals tells codes apart (`Config.posterior_nearest_goal`)."""
+    d2 = jnp.sum((obs[..., None, 0:3] - jnp.asarray(self._goals)) ** 2, axis=-1)
+    return jax.nn.softmax(-d2 / NEAREST_GOAL_SCALE**2, axis=-1)
 
   restart_reads = ("xpos", "xquat")
   """Pipeline-state fields `step` reads before the physics recomputes them (the gripper pose the

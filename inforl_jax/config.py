@@ -69,6 +69,14 @@ class Config:
   throughout. 0 = lambda from the first step (the paper's)."""
   posterior_ramp_steps: int = 0
   """Env steps over which lambda then rises linearly from 0 to `posterior_weight`."""
+  posterior_final_share: float = 1.0
+  """Lambda's share at the end of its fall: from `posterior_fall_start_steps` lambda falls
+  linearly to this share of `posterior_weight` over `posterior_fall_steps` (spread the codes
+  first, then let the env reward settle them). 1 = no fall (the paper's)."""
+  posterior_fall_start_steps: int = 0
+  """Env steps before lambda starts to fall (with `posterior_final_share` < 1)."""
+  posterior_fall_steps: int = 0
+  """Env steps over which lambda falls to its final share."""
   center_posterior_reward: bool = False
   """Continuous codes: add d/12 to r_post, so a posterior no better than the prior mean scores 0
   (as the categorical reward does at chance). Not the paper's."""
@@ -90,7 +98,11 @@ class Config:
   larger code must mean more of what Q' sees (a faster walker). Not the paper's."""
   posterior_raw_obs: bool = False
   """Q' reads the raw observation entries instead of normalized ones, so that
-  `posterior_input_noise` is in their own units (m/s for a velocity)."""
+  `posterior_input_noise` is in their own units (m/s for a velocity, m for a position)."""
+  posterior_nearest_goal: bool = False
+  """Goal envs: Q' reads only how much nearer the gripper is to each goal than to the others
+  (the env's `nearest_goal_features` of the raw observation), not where it is, so that codes
+  can differ only in the goal they reach. Needs `posterior_raw_obs`. Not the paper's."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -191,15 +203,22 @@ class Config:
   def num_iterations(self) -> int:
     return max(1, math.ceil(self.total_steps / self.steps_per_iteration))
 
+  def _iterations(self, steps: int) -> int:
+    return math.ceil(steps / self.steps_per_iteration) if steps > 0 else 0
+
   @property
   def posterior_schedule(self) -> tuple[int, int]:
     """(delay, ramp) of lambda in iterations: 0 for the first `delay` iterations, then rising
     linearly to `posterior_weight` over `ramp` more; (0, 0) = constant."""
+    return self._iterations(self.posterior_delay_steps), self._iterations(self.posterior_ramp_steps)
 
-    def its(steps: int) -> int:
-      return math.ceil(steps / self.steps_per_iteration) if steps > 0 else 0
-
-    return its(self.posterior_delay_steps), its(self.posterior_ramp_steps)
+  @property
+  def posterior_fall(self) -> tuple[int, int]:
+    """(start, length) of lambda's fall to `posterior_final_share`, in iterations."""
+    return (
+      self._iterations(self.posterior_fall_start_steps),
+      self._iterations(self.posterior_fall_steps),
+    )
 
   def resolved(self) -> Config:
     """Fills `auto` fields from the env registry and validates."""
@@ -268,11 +287,25 @@ class Config:
         "posterior_obs_indices must be distinct observation entries >= 0, got "
         f"{list(self.posterior_obs_indices)}"
       )
+    if self.posterior_nearest_goal and (self.posterior_obs_indices or not self.posterior_raw_obs):
+      raise ConfigError(
+        "posterior_nearest_goal reads the whole raw observation: use --posterior-raw-obs true "
+        "and no --posterior-obs-indices"
+      )
     if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
       raise ConfigError(
         f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}"
       )
-    for name in ("posterior_delay_steps", "posterior_ramp_steps"):
+    if not 0.0 <= self.posterior_final_share <= 1.0:
+      raise ConfigError(
+        f"posterior_final_share must be in [0, 1] (1 = no fall), got {self.posterior_final_share}"
+      )
+    for name in (
+      "posterior_delay_steps",
+      "posterior_ramp_steps",
+      "posterior_fall_start_steps",
+      "posterior_fall_steps",
+    ):
       if getattr(self, name) < 0:
         raise ConfigError(f"{name} must be >= 0 (0 = none), got {getattr(self, name)}")
     for name in (

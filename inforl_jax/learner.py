@@ -147,7 +147,11 @@ class Learner:
     return jax.random.split(key, n), None
 
   def posterior_obs(self, obs: jax.Array, obs_n: jax.Array) -> jax.Array:
-    """The observation Q' reads: the normalized one, or the raw one (`posterior_raw_obs`)."""
+    """The observation Q' reads: the normalized one, the raw one (`posterior_raw_obs`), or
+    the env's nearness to each goal of the raw one (`posterior_nearest_goal`), to which
+    `posterior_input_noise` is then added."""
+    if self.config.posterior_nearest_goal:
+      return self.env.env.nearest_goal_features(obs)
     return obs if self.config.posterior_raw_obs else obs_n
 
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):
@@ -226,13 +230,20 @@ class Learner:
 
   def posterior_scale(self, iteration: jax.Array) -> jax.Array | float:
     """The share of lambda paid at `iteration` (`Config.posterior_schedule`): 0 during the
-    delay, then a linear ramp to 1. Exactly 1.0 (a Python float, so the program is unchanged)
+    delay, then a linear ramp to 1; with `posterior_final_share` < 1, a linear fall to it
+    (`Config.posterior_fall`). Exactly 1.0 (a Python float, so the program is unchanged)
     without a schedule."""
+
+    def progress(start: int, length: int) -> jax.Array:  # 0 before start, 1 after start + length
+      t = (iteration - start).astype(jnp.float32)
+      return jnp.clip((t + 1.0) / max(length, 1), 0.0, 1.0)
+
     delay, ramp = self.config.posterior_schedule
-    if delay == 0 and ramp == 0:
-      return 1.0
-    t = (iteration - delay).astype(jnp.float32)
-    return jnp.clip((t + 1.0) / max(ramp, 1), 0.0, 1.0)
+    share = self.config.posterior_final_share
+    scale = progress(delay, ramp) if delay or ramp else 1.0
+    if share < 1.0:
+      scale = jnp.minimum(scale, 1.0 - (1.0 - share) * progress(*self.config.posterior_fall))
+    return scale
 
   # --- the iteration ---------------------------------------------------------------------
   def iteration_keys(self, key: jax.Array) -> tuple[jax.Array, tuple]:
@@ -256,9 +267,8 @@ class Learner:
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
-    r_post, post_acc = self.posterior_reward(
-      ts.posterior_params, self.posterior_obs(data.obs, obs_n), data, key_noise
-    )
+    obs_q = self.posterior_obs(data.obs, obs_n)
+    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_q, data, key_noise)
     weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
     rewards = (data.reward + weight * r_post) * c.reward_scaling
 
@@ -272,7 +282,7 @@ class Learner:
       obs=(), next_obs=(), reward=(), episode_return=(), episode_length=(), nan=(), metrics={}
     )
     # (Q' on raw entries: shuffled with the rest, by the same permutation)
-    raw = {"obs_q": data.obs} if c.posterior_raw_obs else {}
+    raw = {"obs_q": obs_q} if c.posterior_raw_obs else {}
     batch = self._split(
       jax.tree.map(
         segments,
@@ -362,6 +372,16 @@ def make_learner(
       f"posterior_obs_indices {outside} are outside {config.env}'s observation "
       f"(entries 0..{tenv.obs_size - 1})"
     )
+  posterior_obs_size = 0  # Q' reads the observation itself
+  if config.posterior_nearest_goal:
+    features = getattr(env, "nearest_goal_features", None)
+    if features is None:
+      raise ConfigError(
+        f"{config.env} has no goals: --posterior-nearest-goal is for goal envs "
+        f"({', '.join(n for n in envs_mjx.names() if envs_mjx.spec(n).outcome.discrete)})"
+      )
+    obs = jax.ShapeDtypeStruct((tenv.obs_size,), jnp.float32)
+    posterior_obs_size = jax.eval_shape(features, obs).shape[-1]
   networks = nets.make_networks(
     tenv.obs_size,
     tenv.action_size,
@@ -374,6 +394,7 @@ def make_learner(
     config.posterior_obs_indices,
     config.posterior_action,
     config.posterior_monotone,
+    posterior_obs_size,
   )
   par = (
     parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)

@@ -101,6 +101,9 @@ class Networks:
   """Observation entries Q' sees (empty = all)."""
   posterior_action: bool = True
   """Whether Q' sees the action."""
+  posterior_obs_size: int = 0
+  """Size of the observation Q' is given, when it is not the policy's (features of it);
+  0 = `obs_size`."""
 
   def _posterior_in(self, obs: jax.Array, action: jax.Array) -> jax.Array:
     if self.posterior_obs_indices:
@@ -110,7 +113,8 @@ class Networks:
   def init(self, key: jax.Array) -> tuple[NetworkParams, dict]:
     key_pi, key_v, key_q = jax.random.split(key, 3)
     sc = jnp.zeros((1, self.obs_size + self.code_size))
-    sa = self._posterior_in(jnp.zeros((1, self.obs_size)), jnp.zeros((1, self.action_size)))
+    obs_q = jnp.zeros((1, self.posterior_obs_size or self.obs_size))
+    sa = self._posterior_in(obs_q, jnp.zeros((1, self.action_size)))
     params = NetworkParams(policy=self.policy.init(key_pi, sc), value=self.value.init(key_v, sc))
     return params, self.posterior.init(key_q, sa)
 
@@ -142,6 +146,7 @@ def make_networks(
   posterior_obs_indices=(),
   posterior_action: bool = True,
   posterior_monotone: bool = False,
+  posterior_obs_size: int = 0,
 ) -> Networks:
   posterior_net = MonotoneMLP if posterior_monotone else MLP
   return Networks(
@@ -153,6 +158,7 @@ def make_networks(
     action_size=action_size,
     posterior_obs_indices=tuple(posterior_obs_indices),
     posterior_action=posterior_action,
+    posterior_obs_size=posterior_obs_size,
   )
 
 

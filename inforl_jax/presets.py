@@ -48,6 +48,18 @@ _VELOCITY = dict(
   posterior_action=False, center_posterior_reward=True, nonnegative_posterior_reward=True
 )
 """Q'(s) on the torso velocity, its reward centered (0 at chance) and never negative."""
+_NEAREST_GOAL = dict(
+  posterior_action=False,
+  posterior_raw_obs=True,
+  posterior_nearest_goal=True,
+  posterior_input_noise=0.1,
+  posterior_final_share=0.1,
+  posterior_fall_start_steps=128_000,
+  posterior_fall_steps=256_000,
+)
+"""Q'(s) on how much nearer the gripper is to each goal than to the others, with noise; lambda
+large while the codes spread, then falling to a tenth, so that the env reward brings each code
+to its goal."""
 
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
@@ -66,17 +78,19 @@ RECIPES: dict[str, dict[str, Any]] = {
   "humanoid_speed": _recipe("humanoid_speed", 24_576_000, 30.0, **_VELOCITY,
                             posterior_obs_indices=(22,), posterior_monotone=True,
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
-  "fetch_reach_2goal": _recipe("fetch_reach_2goal", 3_072_000, 1.0),
-  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 3_072_000, 1.0),
-  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 5_120_000, 1.0, posterior_input_noise=0.5),
+  "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 768_000, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 768_000, 10.0, **_NEAREST_GOAL),
 }
 # fmt: on
 
 # fmt: off
 PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_obs_indices=(), posterior_action=True, posterior_monotone=False,
-  posterior_raw_obs=False, posterior_input_noise=0.0, center_posterior_reward=False,
-  nonnegative_posterior_reward=False, posterior_delay_steps=0, posterior_ramp_steps=0)
+  posterior_raw_obs=False, posterior_nearest_goal=False, posterior_input_noise=0.0,
+  center_posterior_reward=False, nonnegative_posterior_reward=False,
+  posterior_delay_steps=0, posterior_ramp_steps=0,
+  posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0)
 # fmt: on
 """The paper's Q'(s, a) on the whole observation and the action, and its reward, from the
 first step."""
@@ -84,15 +98,25 @@ first step."""
 DEVIATIONS: dict[str, str] = {
   "posterior_obs_indices": "Q' sees only the torso velocity (DIAYN's x-y prior): codes can then "
   "differ only in where and how fast the robot goes, not in details of its gait",
-  "posterior_action": "Q'(s), not Q'(s, a): the action would let Q' read the code from the gait",
+  "posterior_action": "Q'(s), not Q'(s, a): with the action Q' could read the code from how the "
+  "robot moves (a gait) rather than from where it goes",
   "center_posterior_reward": "r_post + d/12, 0 at chance: uncentered, ending episodes early pays",
   "nonnegative_posterior_reward": "r_post clipped at 0: a code Q' cannot yet read costs nothing",
   "posterior_monotone": "Q' increasing in the speed: a larger code must mean faster",
-  "posterior_raw_obs": "Q' reads the velocity in m/s, so the noise has a fixed size",
+  "posterior_raw_obs": "Q' reads raw units (m/s, m), so the noise has a fixed size",
+  "posterior_nearest_goal": "Q' reads only which goal the gripper is nearest (softly): codes can "
+  "then differ only in the goal they reach, not in where they stop near one",
   "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post",
   "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",
+  "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
 }
 """Why a recipe departs from the paper, per Config field (README's paper-vs-recipe table)."""
+_ROW_OF = {
+  "posterior_ramp_steps": "posterior_delay_steps",
+  "posterior_fall_start_steps": "posterior_final_share",
+  "posterior_fall_steps": "posterior_final_share",
+}
+"""Fields of `PAPER_POSTERIOR` that share another field's row of the table (one schedule)."""
 
 
 def _check(env: str) -> None:
@@ -131,7 +155,7 @@ def deviations(config: Config) -> dict[str, str]:
   out = {}
   for name, paper in PAPER_POSTERIOR.items():
     if getattr(config, name) != paper:
-      key = "posterior_delay_steps" if name == "posterior_ramp_steps" else name
+      key = _ROW_OF.get(name, name)
       out[key] = DEVIATIONS[key]
   return out
 
@@ -153,6 +177,10 @@ def recipe_table() -> str:
       return "obs " + " ".join(map(str, value))
     if name == "posterior_delay_steps":
       return f"λ = 0 for {value / 1e6:g}M, ramp {recipe.get('posterior_ramp_steps', 0) / 1e6:g}M"
+    if name == "posterior_final_share":
+      start = recipe.get("posterior_fall_start_steps", 0) / 1e6
+      fall = recipe.get("posterior_fall_steps", 0) / 1e6
+      return f"falls to {value:g} λ from {start:g}M over {fall:g}M"
     if isinstance(value, bool):
       return "yes" if value else "no"
     return f"{value:g}"

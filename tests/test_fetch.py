@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import envs_mjx
+import inforl_jax
 from envs_mjx import fetch
 
 NAMES = {n: f"fetch_reach_{n}goal" for n in (2, 3, 4)}
@@ -246,3 +247,67 @@ def test_reset_starts_the_gripper_a_few_cm_off_rest(compiled_env, rest_reset):
     s = jit_step(s, jnp.zeros(4, jnp.float32))
   assert np.linalg.norm(s.obs[:3] - grips[0]) < 0.002
   np.testing.assert_allclose(rest_reset(keys[3]).obs[:3], fetch.RESET_GRIP_POS, atol=5e-4)
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_nearest_goal_features_tell_only_the_goals_apart(n, compiled_env):
+  """`nearest_goal_features`: about 1 for the goal the grip is at, 1/N each at the start (as
+  far from every goal), and a place beyond a goal reads as that goal, so no place off the goals
+  tells two codes apart better than two goals do."""
+  env = compiled_env(NAMES[n])[0]
+  goals = env.goals
+  obs = np.zeros((n + 2, env.observation_size), np.float32)
+  obs[:n, :3] = goals
+  obs[n, :3] = fetch.RESET_GRIP_POS
+  obs[n + 1, :3] = 2 * goals[0] - fetch.RESET_GRIP_POS  # 15 cm beyond goal 0
+  f = np.asarray(env.nearest_goal_features(jnp.asarray(obs)))
+  assert f.shape == (n + 2, n)
+  np.testing.assert_allclose(f.sum(-1), 1.0, rtol=1e-6)
+  np.testing.assert_array_equal(f[:n].argmax(-1), np.arange(n))
+  assert f[:n].max(-1).min() > 0.95
+  np.testing.assert_allclose(f[n], 1.0 / n, atol=1e-4)
+  assert f[n + 1, 0] > 0.99
+  if n == 2:  # 5 cm nearer goal 0 than the middle: 0.95 (NEAREST_GOAL_SCALE)
+    toward = fetch.RESET_GRIP_POS + 0.05 * (goals[0] - fetch.RESET_GRIP_POS) / 0.15
+    f5 = env.nearest_goal_features(jnp.asarray(np.append(toward, obs[0, 3:]), jnp.float32))
+    np.testing.assert_allclose(f5[0], 0.953, atol=2e-3)
+
+
+def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
+  """`posterior_nearest_goal`: Q' is built for N inputs, reads the env's features of the raw
+  observation (whatever the normalized one holds), and its noise lands on those features."""
+  cfg = inforl_jax.Config(
+    env=NAMES[3],
+    num_envs=4,
+    batch_size=4,
+    num_minibatches=1,
+    posterior_nearest_goal=True,
+    posterior_raw_obs=True,
+    posterior_action=False,
+    posterior_input_noise=0.1,
+    posterior_hidden=(32, 32),
+  )
+  learner = inforl_jax.make_learner(cfg, data_parallel=False)
+  _, post = learner.networks.init(jax.random.PRNGKey(0))
+  assert (3, 32) in {x.shape for x in jax.tree.leaves(post)}
+  env = learner.env.env
+  obs = np.zeros((3, env.observation_size), np.float32)
+  obs[:, :3] = env.goals
+  obs_q = learner.posterior_obs(jnp.asarray(obs), jnp.full(obs.shape, 7.0))
+  np.testing.assert_array_equal(obs_q, env.nearest_goal_features(jnp.asarray(obs)))
+  noisy, _ = learner.posterior_inputs(jax.random.PRNGKey(1), obs_q, jnp.zeros((3, 4)))
+  assert noisy.shape == (3, 3) and np.all(noisy != obs_q)
+  q = learner.networks.posterior_fn(post, noisy, jnp.zeros((3, 4)))
+  assert q.shape == (3, 3)
+
+
+@pytest.mark.parametrize(
+  "kw,msg",
+  [
+    (dict(env=NAMES[2], posterior_nearest_goal=True), "--posterior-raw-obs true"),
+    (dict(env="toy_point", posterior_nearest_goal=True, posterior_raw_obs=True), "no goals"),
+  ],
+)
+def test_nearest_goal_posterior_needs_the_raw_obs_and_goals(kw, msg):
+  with pytest.raises(inforl_jax.ConfigError, match=msg):
+    inforl_jax.make_learner(inforl_jax.Config(**kw), data_parallel=False)

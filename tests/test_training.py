@@ -16,7 +16,7 @@ import pytest
 
 import envs_mjx
 import inforl_jax
-from inforl_jax import checkpoint
+from inforl_jax import checkpoint, presets
 
 from conftest import MJX_ENVS, TINY_NETS, tiny_config, toy_config, toy_cost_config
 
@@ -231,9 +231,14 @@ def test_corrupt_checkpoint_gives_clear_error(tmp_path):
 
 @pytest.mark.parametrize("name", MJX_ENVS)
 def test_tiny_training_run_on_every_env(name):
-  """Two iterations of the full jitted update on each real env, with episodes cut at 3 steps
-  so the auto-reset runs: finite metrics, codes of the env's prior, no NaN resets."""
-  cfg = tiny_config(name, 4, 2, 4, epochs=1, iterations=2, episode_length=3, **TINY_NETS)
+  """Two iterations of the full jitted update on each real env with its recipe's posterior,
+  with episodes cut at 3 steps so the auto-reset runs: finite metrics, codes of the env's prior,
+  no NaN resets."""
+  recipe = presets.preset(name)
+  posterior = {k: recipe[k] for k in presets.PAPER_POSTERIOR if k in recipe}
+  cfg = tiny_config(
+    name, 4, 2, 4, epochs=1, iterations=2, episode_length=3, **TINY_NETS, **posterior
+  )
   ts, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
   m = jax.device_get(m)
   for k in ("policy_loss", "value_loss", "posterior_loss", "reward_env", "reward_posterior"):
@@ -465,3 +470,22 @@ def test_lambda_rises_over_the_ramp_after_the_delay():
   np.testing.assert_allclose(m["posterior_weight"], [0, 0, 2, 4, 4, 4])
   with pytest.raises(inforl_jax.ConfigError, match="posterior_ramp_steps"):
     toy_config(posterior_ramp_steps=-1).resolved()
+
+
+def test_lambda_falls_to_its_final_share():
+  """`posterior_final_share`: lambda holds until the fall starts, then falls linearly to that
+  share of itself and stays there."""
+  it = 16 * 2 * 4
+  cfg = toy_config(
+    posterior_weight=4.0,
+    total_steps=it * 6,
+    posterior_final_share=0.25,
+    posterior_fall_start_steps=it * 2,
+    posterior_fall_steps=it * 2,
+  )
+  assert cfg.posterior_fall == (2, 2)
+  _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+  np.testing.assert_allclose(m["posterior_weight"], [4, 4, 2.5, 1, 1, 1])
+  for share in (-0.1, 1.5):
+    with pytest.raises(inforl_jax.ConfigError, match="posterior_final_share"):
+      toy_config(posterior_final_share=share).resolved()

@@ -241,10 +241,13 @@ def plot_end_positions(res: dict, out_dir: str) -> str:
     ax = fig.add_subplot(1, 2, i + 1)
     for g, goal in enumerate(goals):
       ax.add_patch(Circle((goal[a], goal[b]), 0.05, fill=False, ls="--", color="0.5"))
-      ax.plot(goal[a], goal[b], "k*", ms=12)
+      # hollow and on top, so that episodes ending on the goal stay visible under it
+      ax.plot(goal[a], goal[b], "k*", ms=12, mfc="none", zorder=4)
       ax.annotate(f"goal {g}", (goal[a], goal[b]), xytext=(6, 6), textcoords="offset points")
     for k, code in enumerate(res["codes"]):
-      ax.scatter(ends[k, :, a], ends[k, :, b], s=12, alpha=0.6, color=f"C{k}", label=f"code {code}")
+      ax.scatter(
+        ends[k, :, a], ends[k, :, b], s=12, alpha=0.6, color=f"C{k}", label=f"code {code}", zorder=3
+      )
     ax.set_xlabel(f"grip {'xyz'[a]} (m)")
     ax.set_ylabel(f"grip {'xyz'[b]} (m)")
     ax.set_aspect("equal", adjustable="datalim")
