@@ -79,8 +79,8 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_obs_indices=(22,), posterior_monotone=True,
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
-  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 768_000, 10.0, **_NEAREST_GOAL),
-  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 768_000, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_177_600, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL),
 }
 # fmt: on
 

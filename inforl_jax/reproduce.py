@@ -3,6 +3,7 @@ evaluated and scored against the targets, seed 0 exported to `results/<env>/`.
 
     python -m inforl_jax.reproduce ENV [--seeds 0 1 2] [--lambda0] [--posterior paper]
     python -m inforl_jax.reproduce --resume SWEEP_DIR      # after a SIGTERM (time limit)
+    python -m inforl_jax.reproduce --resume SWEEP_DIR --total-steps N   # train on to N
 
 Trains the points (every seed with the recipe's lambda, and with `--lambda0` the first seed
 again with lambda = 0, the twin that shows the code ignored) in `<out>/<env>-reproduce-<time>/`
@@ -158,7 +159,7 @@ def main(argv=None) -> int:
     "--total-steps",
     type=int,
     default=None,
-    help="override the recipe's budget (e.g. a short check)",
+    help="override the recipe's budget (e.g. a short check); with --resume, train on to it",
   )
   p.add_argument("--num-envs", type=int, default=None, help="override the recipe's env count")
   p.add_argument("--out", default="runs", help="where the sweep directory goes")
@@ -182,9 +183,13 @@ def main(argv=None) -> int:
   command = "python -m inforl_jax.reproduce " + " ".join(argv if argv is not None else sys.argv[1:])
   try:
     if a.resume:
-      rows = resume_sweep(a.resume, evaluate=True, quiet=a.quiet)
+      if a.num_envs is not None:
+        raise ConfigError("--num-envs cannot change on --resume: a sweep keeps its env count")
+      rows = resume_sweep(a.resume, total_steps=a.total_steps, evaluate=True, quiet=a.quiet)
       sweep_dir = a.resume
-      command = _started_with(sweep_dir, command)
+      # A longer budget ships under both commands: the one that started it, then this one.
+      started = _started_with(sweep_dir, command)
+      command = started if a.total_steps is None else f"{started} && {command}"
     else:
       if a.env is None:
         raise ConfigError("give an env (python -m inforl_jax.reproduce ENV) or --resume SWEEP_DIR")

@@ -138,6 +138,29 @@ def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigt
   assert table["command"] == "python -m inforl_jax.reproduce toy_point " + " ".join(flags)
 
 
+def test_reproduce_resumed_to_a_longer_budget_trains_on_and_ships_under_both_commands(
+  tmp_path, capsys
+):
+  results = tmp_path / "results"
+  flags = _flags([0], 12800, tmp_path, results)
+  assert reproduce.main(["toy_point", *flags]) == 0
+  sweep = str(tmp_path / "rep")
+  more = ["--resume", sweep, "--total-steps", "25600", "--results", str(results), "--readme", ""]
+  assert reproduce.main(["--resume", sweep, "--num-envs", "8"]) == 2
+  assert "--num-envs" in capsys.readouterr().err
+  assert reproduce.main(more) == 0
+  table = json.loads((results / "toy_point" / "seeds.json").read_text())
+  assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 25600)]
+  assert table["command"] == (
+    "python -m inforl_jax.reproduce toy_point "
+    + " ".join(flags)
+    + " && python -m inforl_jax.reproduce "
+    + " ".join(more)
+  )
+  ev = json.loads((results / "toy_point" / "eval" / "evaluation.json").read_text())
+  assert ev["run"]["env_steps"] == 25600
+
+
 def test_report_writes_the_readme_sections_and_check_finds_them_stale(tmp_path, capsys):
   results, readme = tmp_path / "results", tmp_path / "README.md"
   results.mkdir()
