@@ -233,13 +233,13 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     """(N, 3) float32 goal positions, in observation order."""
     return self._goals.copy()
 
-  def nearest_goal_features(self, obs: jax.Array) -> jax.Array:
+  def nearest_goal_features(self, obs: jax.Array, scale: float = NEAREST_GOAL_SCALE) -> jax.Array:
     """How much nearer the grip is to each goal than to the others: softmax over goals of
-    -|grip - goal|^2 / NEAREST_GOAL_SCALE^2, from the raw observation `[..., obs_size]`, as
+    -|grip - goal|^2 / scale^2 (`scale` in m), from the raw observation `[..., obs_size]`, as
     `[..., N]`. Near 1 for the nearest goal anywhere well inside its half (its cell), so only
     going to different goals tells codes apart (`Config.posterior_nearest_goal`)."""
     d2 = jnp.sum((obs[..., None, 0:3] - jnp.asarray(self._goals)) ** 2, axis=-1)
-    return jax.nn.softmax(-d2 / NEAREST_GOAL_SCALE**2, axis=-1)
+    return jax.nn.softmax(-d2 / scale**2, axis=-1)
 
   restart_reads = ("xpos", "xquat")
   """Pipeline-state fields `step` reads before the physics recomputes them (the gripper pose the

@@ -103,6 +103,9 @@ class Config:
   """Goal envs: Q' reads only how much nearer the gripper is to each goal than to the others
   (the env's `nearest_goal_features` of the raw observation), not where it is, so that codes
   can differ only in the goal they reach. Needs `posterior_raw_obs`. Not the paper's."""
+  posterior_nearest_goal_scale: float = 0.1
+  """Length (m) of `posterior_nearest_goal`'s softmax over goals: smaller is sharper, so that a
+  gripper stopped between two goals reads as the nearer one, not as a place of its own."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -291,6 +294,13 @@ class Config:
       raise ConfigError(
         "posterior_nearest_goal reads the whole raw observation: use --posterior-raw-obs true "
         "and no --posterior-obs-indices"
+      )
+    if not (
+      self.posterior_nearest_goal_scale > 0 and math.isfinite(self.posterior_nearest_goal_scale)
+    ):
+      raise ConfigError(
+        "posterior_nearest_goal_scale must be a finite length > 0 (m), got "
+        f"{self.posterior_nearest_goal_scale}"
       )
     if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
       raise ConfigError(

@@ -15,7 +15,8 @@ again with lambda = 0, the twin that shows the code ignored) in `<out>/<env>-rep
     results/<env>_lambda0/    the twin (with --lambda0)
     results/README.md         regenerated (`inforl_jax.report`)
 
-`--results ''` leaves `results/` alone. The shipped results are what this command wrote.
+`--results ''` leaves `results/` alone; `--resume` ships where the starting command did unless
+`--results`/`--readme` are given again. The shipped results are what this command wrote.
 """
 
 from __future__ import annotations
@@ -40,21 +41,23 @@ from inforl_jax.sweep import refuse_existing, resume_sweep, sweep_points
 
 SEEDS = (0, 1, 2)
 COMMAND_FILE = "reproduce.json"
-"""In the sweep directory: the command that started it, so that a resumed reproduce ships
-under the command a user would type, not `--resume`."""
+"""In the sweep directory: the command that started it and where it ships, so that a resumed
+reproduce ships there, under the command a user would type, not `--resume`."""
 
 
-def _save_command(sweep_dir: str, command: str) -> None:
+def _save_command(sweep_dir: str, command: str, results: str | None, readme: str | None) -> None:
   os.makedirs(sweep_dir, exist_ok=True)
-  report.write_json(os.path.join(sweep_dir, COMMAND_FILE), {"command": command})
+  started = {"command": command, "results": results, "readme": readme}
+  report.write_json(os.path.join(sweep_dir, COMMAND_FILE), started)
 
 
-def _started_with(sweep_dir: str, fallback: str) -> str:
+def _started_with(sweep_dir: str, fallback: str) -> dict:
+  """The starting command's {"command", "results", "readme"} (None: that command's default)."""
   path = os.path.join(sweep_dir, COMMAND_FILE)
   if not os.path.exists(path):
-    return fallback
+    return {"command": fallback}
   with open(path) as f:
-    return json.load(f)["command"]
+    return json.load(f)
 
 
 def points(
@@ -164,7 +167,11 @@ def main(argv=None) -> int:
   p.add_argument("--num-envs", type=int, default=None, help="override the recipe's env count")
   p.add_argument("--out", default="runs", help="where the sweep directory goes")
   p.add_argument("--name", default="", help="sweep directory name (default <env>-reproduce-<time>)")
-  p.add_argument("--results", default="results", help="where to ship ('' = nowhere)")
+  p.add_argument(
+    "--results",
+    default=None,
+    help="where to ship ('' = nowhere; default results, or on --resume the starting command's)",
+  )
   p.add_argument(
     "--readme",
     default=None,
@@ -188,8 +195,12 @@ def main(argv=None) -> int:
       rows = resume_sweep(a.resume, total_steps=a.total_steps, evaluate=True, quiet=a.quiet)
       sweep_dir = a.resume
       # A longer budget ships under both commands: the one that started it, then this one.
-      started = _started_with(sweep_dir, command)
+      first = _started_with(sweep_dir, command)
+      started = first["command"]
       command = started if a.total_steps is None else f"{started} && {command}"
+      if a.results is None:
+        a.results = first.get("results")
+        a.readme = first.get("readme") if a.readme is None else a.readme
     else:
       if a.env is None:
         raise ConfigError("give an env (python -m inforl_jax.reproduce ENV) or --resume SWEEP_DIR")
@@ -212,7 +223,7 @@ def main(argv=None) -> int:
           flush=True,
         )
       refuse_existing(sweep_dir)  # before reproduce.json is written over
-      _save_command(sweep_dir, command)
+      _save_command(sweep_dir, command, a.results, a.readme)
       rows = sweep_points(pts, sweep_dir, evaluate=True, quiet=a.quiet)
   except (ConfigError, checkpoint.CheckpointError) as e:
     err(str(e))
@@ -223,6 +234,8 @@ def main(argv=None) -> int:
       flush=True,
     )
     return 0
+  if a.results is None:
+    a.results = "results"
   run_dirs = [r["run_dir"] for r in rows]
   order = np.argsort(
     [(rundir.read_config(d).posterior_weight == 0) for d in run_dirs], kind="stable"

@@ -333,6 +333,8 @@ def host_loop(
       row["stopped_early"] = True
   if main:
     for d, row in zip(run_dirs, last, strict=True):
+      if row.get("iteration") is None:  # resumed at its end: nothing trained, nothing to add
+        continue
       rundir.append_session(
         d,
         {

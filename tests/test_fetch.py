@@ -4,6 +4,7 @@ Compiles one jitted step per N (2, 3, 4) through the shared `compiled_env` fixtu
 else is native MuJoCo or numpy.
 """
 
+import dataclasses
 import importlib.util
 import pathlib
 
@@ -271,6 +272,13 @@ def test_nearest_goal_features_tell_only_the_goals_apart(n, compiled_env):
     toward = fetch.RESET_GRIP_POS + 0.05 * (goals[0] - fetch.RESET_GRIP_POS) / 0.15
     f5 = env.nearest_goal_features(jnp.asarray(np.append(toward, obs[0, 3:]), jnp.float32))
     np.testing.assert_allclose(f5[0], 0.953, atol=2e-3)
+  # Stopped between goals 0 and 1, 1 cm nearer goal 0: a place of its own at the default
+  # scale, goal 0 at a sharper 2 cm (`Config.posterior_nearest_goal_scale`).
+  mid = (goals[0] + goals[1]) / 2
+  off = mid + 0.01 * (goals[0] - goals[1]) / np.linalg.norm(goals[0] - goals[1])
+  x = jnp.asarray(np.append(off, obs[0, 3:]), jnp.float32)
+  assert 0.5 < env.nearest_goal_features(x)[0] < 0.8
+  assert env.nearest_goal_features(x, 0.02)[0] > 0.99
 
 
 def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
@@ -295,6 +303,15 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
   obs[:, :3] = env.goals
   obs_q = learner.posterior_obs(jnp.asarray(obs), jnp.full(obs.shape, 7.0))
   np.testing.assert_array_equal(obs_q, env.nearest_goal_features(jnp.asarray(obs)))
+  sharp = inforl_jax.make_learner(
+    dataclasses.replace(cfg, posterior_nearest_goal_scale=0.02), data_parallel=False
+  )
+  between = jnp.asarray((obs[:1] + obs[1:2]) / 2 + np.eye(1, obs.shape[1], 0, np.float32) * 0.01)
+  np.testing.assert_array_equal(
+    sharp.posterior_obs(between, between), env.nearest_goal_features(between, 0.02)
+  )
+  with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_scale"):
+    dataclasses.replace(cfg, posterior_nearest_goal_scale=0.0).resolved()
   noisy, _ = learner.posterior_inputs(jax.random.PRNGKey(1), obs_q, jnp.zeros((3, 4)))
   assert noisy.shape == (3, 3) and np.all(noisy != obs_q)
   q = learner.networks.posterior_fn(post, noisy, jnp.zeros((3, 4)))

@@ -122,7 +122,7 @@ def test_readme_shows_the_recipes_and_the_shipped_results_as_the_files_say():
 def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigterm_at_row, capsys):
   """A time limit (SIGTERM) stops the sweep after a chunk, with nothing shipped; `--resume`
   trains it to the end, evaluates every point and ships, as an uninterrupted run would, under
-  the command that started it."""
+  the command that started it and where it shipped to (its --results, its --readme)."""
   disarm = sigterm_at_row(5)
   results = tmp_path / "results"
   flags = _flags([0], 12800, tmp_path, results)
@@ -131,11 +131,17 @@ def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigt
   assert not results.exists()
   disarm()
   sweep = str(tmp_path / "rep")
-  assert reproduce.main(["--resume", sweep, "--results", str(results), "--readme", ""]) == 0
+  assert reproduce.main(["--resume", sweep]) == 0
   table = json.loads((results / "toy_point" / "seeds.json").read_text())
   assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 12800)]
   # shipped under the command that started it, which a user can run again
   assert table["command"] == "python -m inforl_jax.reproduce toy_point " + " ".join(flags)
+  # resumed again at its end (an evaluation cut off, say): no training session is added
+  info = (tmp_path / "rep" / table["rows"][0]["run"] / "run_info.json").read_text()
+  assert reproduce.main(["--resume", sweep]) == 0
+  assert (tmp_path / "rep" / table["rows"][0]["run"] / "run_info.json").read_text() == info
+  again = json.loads((results / "toy_point" / "seeds.json").read_text())
+  assert again["rows"][0]["device"] == table["rows"][0]["device"]
 
 
 def test_reproduce_resumed_to_a_longer_budget_trains_on_and_ships_under_both_commands(
