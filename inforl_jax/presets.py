@@ -87,8 +87,8 @@ RECIPES: dict[str, dict[str, Any]] = {
 # fmt: off
 PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_obs_indices=(), posterior_action=True, posterior_monotone=False,
-  posterior_raw_obs=False, posterior_nearest_goal=False, posterior_nearest_goal_scale=0.1,
-  posterior_input_noise=0.0,
+  posterior_raw_obs=False, posterior_nearest_goal=False,
+  posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale, posterior_input_noise=0.0,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0)
@@ -184,7 +184,10 @@ def recipe_table() -> str:
       fall = recipe.get("posterior_fall_steps", 0) / 1e6
       return f"falls to {value:g} λ from {start:g}M over {fall:g}M"
     if name == "posterior_nearest_goal":
-      return f"yes, softmax over {recipe.get('posterior_nearest_goal_scale', 0.1) * 100:g} cm"
+      scale = recipe.get(
+        "posterior_nearest_goal_scale", PAPER_POSTERIOR["posterior_nearest_goal_scale"]
+      )
+      return f"yes, softmax over {scale * 100:g} cm"
     if isinstance(value, bool):
       return "yes" if value else "no"
     return f"{value:g}"
