@@ -47,6 +47,7 @@ from inforl_jax.training import (
   host_loop,
   resumable,
   run_keys,
+  total_iterations,
   warm_start,
   warm_start_record,
 )
@@ -257,6 +258,10 @@ def resume_sweep(
   varying = ["seed"] + [k for k in SWEPT if len({getattr(p, k) for p in points}) > 1]
   base = points[0]
   parallel.select_device(base.device)
+  if iterations[0] >= total_iterations(base):
+    return _finished_points(
+      base, list(points), run_dirs, varying, sweep_dir, iterations[0], evaluate, quiet
+    )
   return _train_points(
     base,
     list(points),
@@ -269,6 +274,51 @@ def resume_sweep(
     evaluate=evaluate,
     quiet=quiet,
   )
+
+
+def _finished_points(
+  base: Config,
+  points: list[Config],
+  run_dirs: list[str],
+  varying: list[str],
+  sweep_dir: str,
+  at: int,
+  evaluate: bool,
+  quiet: bool,
+) -> list[dict]:
+  """The table of a sweep resumed at its end (e.g. its evaluation was cut off): each point's last
+  logged row and (`evaluate`) its evaluation from its last checkpoint. Nothing is left to train,
+  so the training program is not compiled; one learner serves every point's evaluation, as after
+  training."""
+  if not quiet:
+    print(
+      f"sweep {sweep_dir}: {len(points)} points at their end (iteration {at}); nothing to "
+      f"train{', evaluating' if evaluate else ''}",
+      flush=True,
+    )
+  learner = make_learner(base, data_parallel=False)
+  template = jax.eval_shape(learner.init, jax.random.PRNGKey(0))
+  rows: list[dict] = []
+  for point, run_dir in zip(points, run_dirs, strict=True):
+    logged = [r for r in rundir.read_metrics(run_dir) if r["iteration"] <= at]
+    rows.append(
+      _row(point, varying, logged[-1] if logged else {}, run_dir, 0.0, len(points), len(points))
+    )
+    if evaluate and base.eval_episodes >= 0:
+      ts = checkpoint.restore(rundir.checkpoints(run_dir), template, step=at).replace(env_state=())
+      ev = evaluation.evaluate_run(
+        run_dir,
+        learner=Learner(point, learner.env, learner.networks, learner.prior),
+        ts=ts,
+        quiet=True,
+        episodes=base.eval_episodes or None,
+      )
+      rows[-1]["evaluation"] = {
+        k: v for k, v in ev["summary"].items() if isinstance(v, int | float)
+      }
+  if parallel.is_main_process():
+    write_table(sweep_dir, rows, varying)
+  return rows
 
 
 def _train_points(

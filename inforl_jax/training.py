@@ -107,7 +107,7 @@ def train(
   if not quiet:
     where = "" if par is None else f", env batch split over {par.num_devices} devices"
     print(
-      f"run dir {run_dir}; {_total_iterations(config)} iterations of "
+      f"run dir {run_dir}; {total_iterations(config)} iterations of "
       f"{config.steps_per_iteration:,} steps{where}; compiling the training step...",
       flush=True,
     )
@@ -236,7 +236,8 @@ def chunk_iterations(config: Config) -> int:
   return min(config.log_every, config.num_iterations)
 
 
-def _total_iterations(config: Config) -> int:
+def total_iterations(config: Config) -> int:
+  """Iterations a run trains: its budget rounded up to whole chunks."""
   chunk = chunk_iterations(config)
   return -(-config.num_iterations // chunk) * chunk
 
@@ -265,7 +266,7 @@ def host_loop(
   neither logged nor checkpointed: the run stops with a `PhysicsOverflowError`, its last
   checkpoint being the last good state."""
   chunk = chunk_iterations(config)
-  total_iters = _total_iterations(config)
+  total_iters = total_iterations(config)
   total_steps = total_iters * config.steps_per_iteration
   main = parallel.is_main_process()
   iteration = lambda ts: int(jax.device_get(ts.iteration if not batched else ts.iteration[0]))  # noqa: E731

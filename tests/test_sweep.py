@@ -190,3 +190,36 @@ def test_warm_started_sweep_point_equals_the_warm_started_run(tmp_path):
   # the source's statistics carried on (a fresh start would have counted this run's only)
   assert float(ts_sweep.obs_stats.count) > float(ts_src.obs_stats.count)
   assert np.isclose(float(ts_sweep.obs_stats.count), float(ts_src.obs_stats.count) * 4, rtol=0.01)
+
+
+def test_a_sweep_resumed_at_its_end_evaluates_without_training(grid, tmp_path, monkeypatch):
+  import importlib
+  import shutil
+
+  from inforl_jax import evaluation
+
+  sweep_mod = importlib.import_module("inforl_jax.sweep")  # the package's `sweep` is the function
+
+  sweep_dir, rows = grid
+  done = tmp_path / "done"
+  shutil.copytree(sweep_dir, done)
+  logged = {d.name: (d / "metrics.jsonl").read_text() for d in done.iterdir() if d.is_dir()}
+  # Nothing is left to train, so the training program is never built.
+  monkeypatch.setattr(sweep_mod, "_train_points", lambda *a, **k: pytest.fail("trained"))
+  resumed = sweep_mod.resume_sweep(str(done), evaluate=True, quiet=True)
+  assert [(r["seed"], r["posterior_weight"]) for r in resumed] == [
+    (r["seed"], r["posterior_weight"]) for r in rows
+  ]
+  for r, r0 in zip(resumed, rows, strict=True):
+    assert r["env_steps"] == r0["env_steps"]
+    assert np.isclose(r["episode_return"], r0["episode_return"], rtol=1e-6)
+  for r in resumed[:2]:  # lambda 0 and 1: the same numbers as evaluating the run on its own
+    cfg = inforl_jax.load(r["run_dir"])[0].config
+    alone = evaluation.evaluate_run(
+      r["run_dir"], quiet=True, out=str(tmp_path / "alone"), episodes=cfg.eval_episodes or None
+    )
+    assert r["evaluation"] == {
+      k: v for k, v in alone["summary"].items() if isinstance(v, int | float)
+    }
+  assert {d.name: (d / "metrics.jsonl").read_text() for d in done.iterdir() if d.is_dir()} == logged
+  assert len(json.loads((done / "sweep.json").read_text())["rows"]) == 4
