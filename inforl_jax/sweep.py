@@ -306,16 +306,7 @@ def _finished_points(
     )
     if evaluate and base.eval_episodes >= 0:
       ts = checkpoint.restore(rundir.checkpoints(run_dir), template, step=at).replace(env_state=())
-      ev = evaluation.evaluate_run(
-        run_dir,
-        learner=Learner(point, learner.env, learner.networks, learner.prior),
-        ts=ts,
-        quiet=True,
-        episodes=base.eval_episodes or None,
-      )
-      rows[-1]["evaluation"] = {
-        k: v for k, v in ev["summary"].items() if isinstance(v, int | float)
-      }
+      rows[-1]["evaluation"] = _evaluate_point(point, run_dir, learner, ts)
   if parallel.is_main_process():
     write_table(sweep_dir, rows, varying)
   return rows
@@ -474,23 +465,26 @@ def _train_points(
       rows.append(_row(points[i], varying, last[j], run_dirs[i], wall, len(idx), g))
       if evaluate and base.eval_episodes >= 0 and not stopped:
         point_ts = jax.tree.map(lambda x, j=j: x[j], ts.replace(env_state=()))
-        # The point's own config (seed, lambda) with the grid's env and networks.
-        point_learner = Learner(points[i], learner.env, learner.networks, learner.prior)
-        ev = evaluation.evaluate_run(
-          run_dirs[i],
-          learner=point_learner,
-          ts=point_ts,
-          quiet=True,
-          episodes=base.eval_episodes or None,
-        )
-        rows[-1]["evaluation"] = {
-          k: v for k, v in ev["summary"].items() if isinstance(v, int | float)
-        }
+        rows[-1]["evaluation"] = _evaluate_point(points[i], run_dirs[i], learner, point_ts)
     if stopped:  # SIGTERM: the table gets what ran; later chunks of the grid are not started
       break
   if parallel.is_main_process():
     write_table(sweep_dir, rows, varying)
   return rows
+
+
+def _evaluate_point(point: Config, run_dir: str, learner: Learner, ts) -> dict:
+  """The standard evaluation of one point's state `ts` (its own config: seed, lambda, with the
+  grid's env and networks, so every point reuses one compiled evaluation); the summary's
+  numbers, for the sweep table."""
+  ev = evaluation.evaluate_run(
+    run_dir,
+    learner=Learner(point, learner.env, learner.networks, learner.prior),
+    ts=ts,
+    quiet=True,
+    episodes=point.eval_episodes or None,
+  )
+  return {k: v for k, v in ev["summary"].items() if isinstance(v, int | float)}
 
 
 def _broadcast(tree, g: int, sharding):
