@@ -137,7 +137,12 @@ def _class(name: str):
 
 def implementations(name: str) -> tuple[str, ...]:
   """The physics implementations env `name` runs on (`envs_mjx.physics`)."""
-  return IMPLEMENTATIONS if "physics" in inspect.signature(_class(name)).parameters else ("jax",)
+  return IMPLEMENTATIONS if accepts(name, "physics") else ("jax",)
+
+
+def accepts(name: str, kwarg: str) -> bool:
+  """Whether env `name`'s constructor takes `kwarg` (e.g. `forward_ramp`)."""
+  return kwarg in inspect.signature(_class(name)).parameters
 
 
 def make(

@@ -64,19 +64,27 @@ def direction_forward_reward(
 
 
 def speed_forward_reward(
-  x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array
+  x_prev: jax.Array, x: jax.Array, d_threshold: float | jax.Array, ramp: bool = False
 ) -> jax.Array:
   """Walker2dSpeed/HumanoidSpeed's forward reward: 1 if `x − x_prev > d_threshold` (strict), else 0.
+
+  With `ramp` (not the paper's): `clip((x − x_prev) / d_threshold, −1, 1)`, which rises linearly
+  from 0 standing still to the same 1 at the threshold and beyond, and is as negative backward, so
+  that a first slow step forward already pays a little and rocking in place nets nothing.
 
   Args:
     x_prev: (...) x position before the step (m).
     x: (...) x position after the step (m).
     d_threshold: per-step displacement (m) above which the robot counts as moving forward.
+    ramp: the linear ramp instead of the step.
 
   Returns:
-    (...) float32 reward in {0, 1}.
+    (...) float32 reward in {0, 1} (with `ramp`: in [−1, 1]).
   """
-  return jnp.where(_f32(x) - _f32(x_prev) > _f32(d_threshold), 1.0, 0.0).astype(_F32)
+  dx, d = _f32(x) - _f32(x_prev), _f32(d_threshold)
+  if ramp:
+    return jnp.clip(dx / d, -1.0, 1.0).astype(_F32)
+  return jnp.where(dx > d, 1.0, 0.0).astype(_F32)
 
 
 class AntDirection(ShapeObservationSize, ant.Ant):
@@ -193,6 +201,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   def __init__(
     self,
     d_threshold: float = 0.005,
+    forward_ramp: bool = False,
     backend: str = "mjx",
     fast_solver: bool = True,
     physics: Physics | str = "jax",
@@ -200,6 +209,8 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   ):
     """Args:
     d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
+    forward_ramp: the forward reward rises linearly to 1 at the threshold
+      (`speed_forward_reward(..., ramp=True)`) instead of the paper's step.
     backend: Brax physics backend.
     fast_solver: with `backend="mjx"`, Brax's MJX solver settings of Ant/Humanoid (see above).
     physics: the MJX implementation (`envs_mjx.physics`).
@@ -219,6 +230,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
       )
     physics_impl.use_physics(self, physics)
     self._d_threshold = d_threshold
+    self._forward_ramp = forward_ramp
 
   @property
   def d_threshold(self) -> float:
@@ -236,7 +248,9 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
 
     x0, x = ps0.x.pos[0, 0], ps.x.pos[0, 0]
     x_velocity = (x - x0) / self.dt
-    forward_reward = self._forward_reward_weight * speed_forward_reward(x0, x, self._d_threshold)
+    forward_reward = self._forward_reward_weight * speed_forward_reward(
+      x0, x, self._d_threshold, self._forward_ramp
+    )
 
     z, angle = ps.x.pos[0, 2], ps.q[2]
     min_z, max_z = self._healthy_z_range
@@ -297,6 +311,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     self,
     d_threshold: float = 0.012,
     forward_reward_weight: float = 1.0,
+    forward_ramp: bool = False,
     backend: str = "mjx",
     physics: Physics | str = "jax",
     **kwargs: Any,
@@ -305,6 +320,8 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     d_threshold: per-step center-of-mass x displacement (m) above which the step pays the
       forward reward.
     forward_reward_weight: scale of the 0/1 forward reward (see the class docstring).
+    forward_ramp: the forward reward rises linearly to 1 at the threshold
+      (`speed_forward_reward(..., ramp=True)`) instead of the paper's step.
     backend: Brax physics backend.
     physics: the MJX implementation (`envs_mjx.physics`).
     **kwargs: to `brax.envs.humanoid.Humanoid` (ctrl_cost_weight=0.1, healthy_reward=5.0,
@@ -314,6 +331,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
     physics_impl.use_physics(self, physics)
     self._d_threshold = d_threshold
+    self._forward_ramp = forward_ramp
 
   @property
   def d_threshold(self) -> float:
@@ -338,7 +356,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     com_after, *_ = self._com(ps)
     velocity = (com_after - com_before) / self.dt
     forward_reward = self._forward_reward_weight * speed_forward_reward(
-      com_before[0], com_after[0], self._d_threshold
+      com_before[0], com_after[0], self._d_threshold, self._forward_ramp
     )
 
     z = ps.x.pos[0, 2]

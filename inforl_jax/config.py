@@ -56,6 +56,10 @@ class Config:
   """Code dimension d (continuous) or categories K (categorical); 0 = the env's default."""
   physics: str = "jax"
   """MJX implementation that steps the env: `jax` or `warp` (MuJoCo Warp; needs warp-lang)."""
+  forward_ramp: bool = False
+  """Speed envs: the forward reward rises linearly from 0 (standing) to 1 at the threshold speed
+  and is as negative backward, instead of the paper's step from 0 to 1, so that a first slow
+  step forward pays. Not the paper's."""
   warp_contacts_per_world: int = 0
   """Warp: contacts each env copy has room for; 0 = MuJoCo Warp's default for the model."""
   warp_constraints_per_world: int = 0
@@ -256,6 +260,12 @@ class Config:
       raise ConfigError(
         f"{self.env} runs on {' and '.join(envs_mjx.implementations(self.env))} physics only, "
         f"not {self.physics!r}"
+      )
+    if self.forward_ramp and not envs_mjx.accepts(self.env, "forward_ramp"):
+      speed = [n for n in envs_mjx.names() if envs_mjx.accepts(n, "forward_ramp")]
+      raise ConfigError(
+        f"forward_ramp applies to the speed envs ({', '.join(speed)}), not {self.env}: "
+        "leave it false"
       )
     for name in ("warp_contacts_per_world", "warp_constraints_per_world"):
       if getattr(self, name) < 0:

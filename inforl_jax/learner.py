@@ -331,12 +331,15 @@ class Learner:
 def make_env(config: Config, worlds: int):
   """`config`'s env on `config.physics`, with Warp room for `worlds` env copies (every copy the
   program that steps it vmaps over)."""
+  # Only where it is on: the other envs' constructors do not take it.
+  ramp = {"forward_ramp": True} if config.forward_ramp else {}
   return envs_mjx.make(
     config.env,
     physics=config.physics,
     worlds=worlds,
     contacts_per_world=config.warp_contacts_per_world,
     constraints_per_world=config.warp_constraints_per_world,
+    **ramp,
   )
 
 

@@ -91,10 +91,11 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale, posterior_input_noise=0.0,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
-  posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0)
+  posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
+  forward_ramp=False)
 # fmt: on
-"""The paper's Q'(s, a) on the whole observation and the action, and its reward, from the
-first step."""
+"""The paper's Q'(s, a) on the whole observation and the action, and its reward (the env's
+too), from the first step."""
 
 DEVIATIONS: dict[str, str] = {
   "posterior_obs_indices": "Q' sees only the torso velocity (DIAYN's x-y prior): codes can then "
@@ -110,6 +111,8 @@ DEVIATIONS: dict[str, str] = {
   "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post",
   "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",
   "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
+  "forward_ramp": "the env's forward reward rises linearly to 1 at the threshold speed (the "
+  "paper's: a step), so that PPO is paid for its first slow steps and learns to walk",
 }
 """Why a recipe departs from the paper, per Config field (README's paper-vs-recipe table)."""
 _ROW_OF = {
@@ -195,7 +198,9 @@ def recipe_table() -> str:
   head = "| | " + " | ".join(" ".join(f"`{n}`" for n in names) for names, _ in columns)
   lines = [head + " | why |", "| --- |" + " --- |" * len(columns) + " --- |"]
   for name, why in DEVIATIONS.items():
-    lines.append(f"| `{name}` | " + " | ".join(cell(r, name) for _, r in columns) + f" | {why} |")
+    cells = [cell(r, name) for _, r in columns]
+    if any(c != "–" for c in cells):  # a switch no recipe turns on is not a departure
+      lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {why} |")
   lines.append(
     "| λ | "
     + " | ".join(f"{r['posterior_weight']:g}" for _, r in columns)

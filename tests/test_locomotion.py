@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from brax.envs.base import State
 
+import envs_mjx
 from envs_mjx.locomotion import direction_forward_reward, speed_forward_reward
 
 ENVS = ("ant_direction", "walker2d_speed", "humanoid_speed")
@@ -115,6 +116,17 @@ def test_speed_reward_batched():
   np.testing.assert_array_equal(speed_forward_reward(x_prev, x, 0.005), out)
 
 
+def test_speed_reward_ramp():
+  th = 0.5
+  x = jnp.array([2.0, 1.6, 1.5, 1.25, 1.0, 0.75, 0.0])  # from x_prev = 1.0
+  out = speed_forward_reward(1.0, x, th, ramp=True)
+  np.testing.assert_allclose(out, [1.0, 1.0, 1.0, 0.5, 0.0, -0.5, -1.0])
+  assert out.dtype == jnp.float32
+  # at and above the threshold the ramp pays what the step pays
+  step = speed_forward_reward(1.0, x, th)
+  assert np.all(np.asarray(out)[:2] == np.asarray(step)[:2])
+
+
 # --- env states ----------------------------------------------------------------------------------
 
 
@@ -191,6 +203,21 @@ def test_speed_reward_in_env(compiled_env, name):
       assert s1.metrics["x_velocity"] * env.dt > env.d_threshold
   if name == "walker2d_speed":
     assert s1.metrics["y_position"] == 0.0  # planar
+
+
+def test_forward_ramp_in_env(compiled_env):
+  """`forward_ramp=True` pays half at half the threshold speed, where the paper's step pays 0."""
+  name = "walker2d_speed"
+  env, _, _ = compiled_env(name)
+  ramp_env = envs_mjx.make(name, forward_ramp=True)
+  vx = 0.5 * env.d_threshold / float(env.dt)
+  state, s1 = _step_from(compiled_env, name, lambda q: q, lambda qd: _set(qd, 0, vx))
+  assert s1.metrics["forward_reward"] == 0.0
+  r1 = jax.jit(ramp_env.step)(state, jnp.zeros(env.action_size))
+  dx = float(r1.metrics["x_velocity"]) * float(env.dt)
+  assert 0.0 < dx < env.d_threshold
+  np.testing.assert_allclose(r1.metrics["forward_reward"], dx / env.d_threshold, rtol=1e-5)
+  np.testing.assert_allclose(r1.reward - s1.reward, r1.metrics["forward_reward"], rtol=1e-5)
 
 
 @pytest.mark.parametrize("name", ENVS)

@@ -8,6 +8,7 @@ import pytest
 import envs_mjx
 from inforl_jax import presets
 from inforl_jax.config import ConfigError
+from inforl_jax.learner import make_env
 
 PAPER_ENVS = [n for n in envs_mjx.names() if n in presets.BRAX]
 
@@ -36,11 +37,10 @@ def test_every_departure_is_named_in_the_recipe_table():
   for env in PAPER_ENVS:
     for name, why in presets.deviations(presets.config_for(env)).items():
       assert f"`{name}`" in rows and why in rows[f"`{name}`"], (env, name)
-  # a setting no recipe changes has no column with a value
+  # a setting no recipe changes has no row
   for name in presets.DEVIATIONS:
-    used = any(name in presets.deviations(presets.config_for(e)) for e in PAPER_ENVS)
-    cells = [c.strip() for c in rows[f"`{name}`"].split("|")[2:-2]]
-    assert used == any(c != "–" for c in cells), name
+    used = [name in presets.deviations(presets.config_for(e)) for e in PAPER_ENVS]
+    assert (f"`{name}`" in rows) == any(used), name
 
 
 def test_bad_env_or_posterior_says_what_is_valid():
@@ -48,3 +48,14 @@ def test_bad_env_or_posterior_says_what_is_valid():
     presets.preset("ant_directio")
   with pytest.raises(ConfigError, match="posterior must be one of"):
     presets.preset(PAPER_ENVS[0], "papr")
+
+
+def test_forward_ramp_reaches_the_speed_envs_only():
+  for env in PAPER_ENVS:
+    if envs_mjx.accepts(env, "forward_ramp"):
+      learner_env = make_env(presets.config_for(env, forward_ramp=True), 1)
+      assert learner_env._forward_ramp, env
+      assert not make_env(presets.config_for(env, "paper"), 1)._forward_ramp, env
+    else:
+      with pytest.raises(ConfigError, match="forward_ramp applies to the speed envs"):
+        presets.config_for(env, forward_ramp=True).resolved()

@@ -148,8 +148,9 @@ def test_resumed_sweep_equals_its_points_resumed_one_by_one(grid, tmp_path, caps
   assert [(r["seed"], r["posterior_weight"], r["group_size"]) for r in resumed] == [
     (r["seed"], r["posterior_weight"], 4) for r in rows
   ]
-  for r in resumed:
-    assert r["env_steps"] == more
+  assert all(r["env_steps"] == more for r in resumed)
+  # The first and last points differ in both seed and lambda; each resumed alone compiles anew.
+  for r in (resumed[0], resumed[-1]):
     alone = tmp_path / ("alone_" + r["run_dir"].rsplit("/", 1)[-1])
     shutil.copytree(sweep_dir / r["run_dir"].rsplit("/", 1)[-1], alone)
     s = inforl_jax.train(resume=str(alone), quiet=True, evaluate=False, total_steps=more)
