@@ -21,7 +21,16 @@ def _fmt_count(n: float) -> str:
   return f"{n:.0f}"
 
 
-def _fmt_time(s: float) -> str:
+def eta_seconds(steps_left: float, steps_per_second: float, includes_compile: bool) -> float:
+  """Seconds to go at this rate; NaN where unknown (no rate yet, or a rate that includes the
+  compilation, which would put the ETA far off)."""
+  if includes_compile or not steps_per_second > 0:
+    return float("nan")
+  return max(steps_left, 0) / steps_per_second
+
+
+def format_duration(s: float) -> str:
+  """`12m05s`, `1h07m`, or `?` where not finite."""
   if not math.isfinite(s):
     return "?"
   s = int(s)
@@ -61,9 +70,8 @@ class RunLogger:
     step = row["env_steps"]
     if not self.quiet:
       sps = row.get("steps_per_second") or float("nan")
-      # The first chunk's rate includes compilation; an ETA from it would be far off.
       first = row.get("includes_compile", False)
-      eta = (total_steps - step) / sps if sps > 0 and not first else float("nan")
+      eta = eta_seconds(total_steps - step, sps, first)
       ret = row.get("episode_return")
       parts = [
         f"it {row['iteration']}",
@@ -72,7 +80,7 @@ class RunLogger:
         f"return {ret:.1f}" if ret is not None else "return -",
         f"post loss {row.get('posterior_loss', float('nan')):.4f}",
         f"acc {row.get('posterior_accuracy_rollout', float('nan')):.3f}",
-        f"ETA {_fmt_time(eta)}",
+        f"ETA {format_duration(eta)}",
       ]
       if row.get("nan_resets"):
         parts.append(f"NaN resets {row['nan_resets']:.0f}")

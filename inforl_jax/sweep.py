@@ -41,7 +41,7 @@ from matplotlib.figure import Figure
 from inforl_jax import checkpoint, cli, evaluation, parallel, rundir
 from inforl_jax.config import Config, ConfigError
 from inforl_jax.learner import Hyper, Learner, make_learner
-from inforl_jax.logger import err
+from inforl_jax.logger import err, eta_seconds, format_duration
 from inforl_jax.training import (
   chunk_iterations,
   host_loop,
@@ -439,10 +439,13 @@ def _train_points(
         else "return -"
       )
       sps = sum(r["steps_per_second"] for r in last)
+      # The points of a group step together, and every later group trains as long as this one.
+      left = total_steps - last[0]["env_steps"] + (len(groups) - gi - 1) * total_steps
+      eta = eta_seconds(left, last[0]["steps_per_second"], last[0].get("includes_compile", False))
       print(
         f"group {gi + 1}/{len(groups)} | it {last[0]['iteration']} | steps "
         f"{last[0]['env_steps']:,}/{total_steps:,} per point | {sps:,.0f} steps/s over "
-        f"{len(idx)} points | {ret}",
+        f"{len(idx)} points | {ret} | ETA {format_duration(eta)}",
         flush=True,
       )
 

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 import os
 import subprocess
 import sys
@@ -94,3 +95,13 @@ def test_cli_tiny_run_prints_progress(capsys, tmp_path):
   cfg = json.loads((tmp_path / "x" / "config.json").read_text())
   assert cfg["policy_hidden"] == [16, 16] and cfg["num_envs"] == 8
   assert cfg["device"] == "cpu"
+
+
+def test_eta_is_unknown_until_a_rate_without_compilation():
+  from inforl_jax.logger import eta_seconds, format_duration
+
+  assert math.isnan(eta_seconds(100, 10.0, includes_compile=True))
+  assert math.isnan(eta_seconds(100, 0.0, includes_compile=False))
+  assert eta_seconds(100, 10.0, includes_compile=False) == 10.0
+  assert eta_seconds(-5, 10.0, includes_compile=False) == 0.0
+  assert [format_duration(s) for s in (125, 3725, float("nan"))] == ["2m05s", "1h02m", "?"]

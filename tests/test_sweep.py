@@ -119,6 +119,7 @@ def test_sweep_command_line(tmp_path, capsys):
   out = capsys.readouterr().out
   assert "2 points (seed, posterior_weight)" in out and (tmp_path / "cli" / "sweep.csv").exists()
   assert "16 envs, 128 steps, lambda 0, 2, on" in out  # the sweep's lambdas, not the recipe's
+  assert any(ln.startswith("group 1/1 | it") and "| ETA " in ln for ln in out.splitlines())
   assert main(args + ["--seeds", "0", "0", "--name", "dup"]) == 2
   assert "repeated points" in capsys.readouterr().err
   assert main(["--env", "bogus", "--out", str(tmp_path)]) == 2
