@@ -9,6 +9,8 @@ and a latent code can choose between them:
   whatever the speed.
 
 The formulas are the pure functions `direction_forward_reward` and `speed_forward_reward`.
+The speed envs can also append to the observation an exponential average of the forward
+velocity (`velocity_average_s`), for a posterior that reads a gait's speed; off by default.
 
 `physics` picks the MJX implementation that steps them (`envs_mjx.physics`: JAX, Brax's pipeline,
 or MuJoCo Warp); every step also writes the `physics_overflow` metric (1.0 where a Warp step ran
@@ -202,6 +204,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
     self,
     d_threshold: float = 0.005,
     forward_ramp: bool = False,
+    velocity_average_s: float = 0.0,
     backend: str = "mjx",
     fast_solver: bool = True,
     physics: Physics | str = "jax",
@@ -211,6 +214,9 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
     d_threshold: per-step torso x displacement (m) above which the step pays the forward reward.
     forward_ramp: the forward reward rises linearly to 1 at the threshold
       (`speed_forward_reward(..., ramp=True)`) instead of the paper's step.
+    velocity_average_s: > 0 appends to the observation (as its last entry) an exponential
+      average of the torso's x velocity with this time constant (s), 0 after a reset: the speed
+      of a gait, where one step's velocity swings with the stride. 0 = Brax's observation.
     backend: Brax physics backend.
     fast_solver: with `backend="mjx"`, Brax's MJX solver settings of Ant/Humanoid (see above).
     physics: the MJX implementation (`envs_mjx.physics`).
@@ -229,8 +235,11 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
         }
       )
     physics_impl.use_physics(self, physics)
+    if velocity_average_s < 0:
+      raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
     self._d_threshold = d_threshold
     self._forward_ramp = forward_ramp
+    self._velocity_average_s = float(velocity_average_s)
 
   @property
   def d_threshold(self) -> float:
@@ -238,7 +247,8 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
 
   def reset(self, rng: jax.Array) -> State:
     """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
-    return _zero_metrics(super().reset(rng), _WALKER_METRICS)
+    state = _zero_metrics(super().reset(rng), _WALKER_METRICS)
+    return state.replace(obs=_with_average(self, state.obs, 0.0))
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (6,) in [-1, 1]."""
@@ -269,7 +279,8 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
       forward_reward=forward_reward,
       y_position=0.0,  # planar model: no y degree of freedom
     )
-    return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
+    obs = _with_average(self, self._get_obs(ps), _next_average(self, state, x_velocity))
+    return _finish(state, ps, obs, reward, done, metrics)
 
 
 class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
@@ -312,6 +323,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     d_threshold: float = 0.012,
     forward_reward_weight: float = 1.0,
     forward_ramp: bool = False,
+    velocity_average_s: float = 0.0,
     backend: str = "mjx",
     physics: Physics | str = "jax",
     **kwargs: Any,
@@ -322,6 +334,9 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     forward_reward_weight: scale of the 0/1 forward reward (see the class docstring).
     forward_ramp: the forward reward rises linearly to 1 at the threshold
       (`speed_forward_reward(..., ramp=True)`) instead of the paper's step.
+    velocity_average_s: > 0 appends to the observation (as its last entry) an exponential
+      average of the center of mass's x velocity with this time constant (s), 0 after a reset.
+      0 = Brax's observation.
     backend: Brax physics backend.
     physics: the MJX implementation (`envs_mjx.physics`).
     **kwargs: to `brax.envs.humanoid.Humanoid` (ctrl_cost_weight=0.1, healthy_reward=5.0,
@@ -330,8 +345,11 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     """
     super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
     physics_impl.use_physics(self, physics)
+    if velocity_average_s < 0:
+      raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
     self._d_threshold = d_threshold
     self._forward_ramp = forward_ramp
+    self._velocity_average_s = float(velocity_average_s)
 
   @property
   def d_threshold(self) -> float:
@@ -339,7 +357,8 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
 
   def reset(self, rng: jax.Array) -> State:
     """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
-    return _zero_metrics(super().reset(rng), _HUMANOID_METRICS)
+    state = _zero_metrics(super().reset(rng), _HUMANOID_METRICS)
+    return state.replace(obs=_with_average(self, state.obs, 0.0))
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (17,) in [-1, 1]."""
@@ -377,7 +396,8 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
       x_velocity=velocity[0],
       y_velocity=velocity[1],
     )
-    return _finish(state, ps, self._get_obs(ps, action), reward, done, metrics)
+    obs = _with_average(self, self._get_obs(ps, action), _next_average(self, state, velocity[0]))
+    return _finish(state, ps, obs, reward, done, metrics)
 
 
 # Metric names per env (with `physics_overflow`, which `_finish` adds): reset zeroes exactly these
@@ -414,6 +434,21 @@ _HUMANOID_METRICS = (
   "x_velocity",
   "y_velocity",
 )
+
+
+def _with_average(env: Any, obs: jax.Array, average: jax.Array) -> jax.Array:
+  """`obs` with the running average of the forward velocity appended, where the env keeps one."""
+  return jnp.append(obs, _f32(average)) if env._velocity_average_s > 0 else obs
+
+
+def _next_average(env: Any, state: State, velocity: jax.Array) -> jax.Array:
+  """The exponential average of the forward velocity after this step: its last value (the
+  observation's last entry; 0 after a reset) moved `dt / velocity_average_s` of the way to
+  `velocity`."""
+  if not env._velocity_average_s > 0:
+    return _f32(0.0)
+  rate = jnp.minimum(env.dt / env._velocity_average_s, 1.0)
+  return state.obs[-1] + rate * (velocity - state.obs[-1])
 
 
 def _healthy_and_done(env: Any, is_healthy: jax.Array) -> tuple[jax.Array, jax.Array]:

@@ -60,6 +60,10 @@ class Config:
   """Speed envs: the forward reward rises linearly from 0 (standing) to 1 at the threshold speed
   and is as negative backward, instead of the paper's step from 0 to 1, so that a first slow
   step forward pays. Not the paper's."""
+  velocity_average_s: float = 0.0
+  """Speed envs: > 0 appends to the observation (last entry) an exponential average of the
+  forward velocity with this time constant in seconds, for Q' to read the speed of a gait rather
+  than of one step of it (point `posterior_obs_indices` at it). 0 = none. Not the paper's."""
   warp_contacts_per_world: int = 0
   """Warp: contacts each env copy has room for; 0 = MuJoCo Warp's default for the model."""
   warp_constraints_per_world: int = 0
@@ -266,6 +270,17 @@ class Config:
       raise ConfigError(
         f"forward_ramp applies to the speed envs ({', '.join(speed)}), not {self.env}: "
         "leave it false"
+      )
+    if self.velocity_average_s and not envs_mjx.accepts(self.env, "velocity_average_s"):
+      speed = [n for n in envs_mjx.names() if envs_mjx.accepts(n, "velocity_average_s")]
+      raise ConfigError(
+        f"velocity_average_s applies to the speed envs ({', '.join(speed)}), not {self.env}: "
+        "leave it 0"
+      )
+    if not (math.isfinite(self.velocity_average_s) and self.velocity_average_s >= 0):
+      raise ConfigError(
+        f"velocity_average_s must be a finite number of seconds >= 0 (0 = none), got "
+        f"{self.velocity_average_s}"
       )
     for name in ("warp_contacts_per_world", "warp_constraints_per_world"):
       if getattr(self, name) < 0:

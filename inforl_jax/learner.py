@@ -331,15 +331,17 @@ class Learner:
 def make_env(config: Config, worlds: int):
   """`config`'s env on `config.physics`, with Warp room for `worlds` env copies (every copy the
   program that steps it vmaps over)."""
-  # Only where it is on: the other envs' constructors do not take it.
-  ramp = {"forward_ramp": True} if config.forward_ramp else {}
+  # Only where they are on: the other envs' constructors do not take them.
+  speed_options: dict = {"forward_ramp": True} if config.forward_ramp else {}
+  if config.velocity_average_s:
+    speed_options["velocity_average_s"] = config.velocity_average_s
   return envs_mjx.make(
     config.env,
     physics=config.physics,
     worlds=worlds,
     contacts_per_world=config.warp_contacts_per_world,
     constraints_per_world=config.warp_constraints_per_world,
-    **ramp,
+    **speed_options,
   )
 
 

@@ -92,7 +92,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
-  forward_ramp=False)
+  forward_ramp=False, velocity_average_s=0.0)
 # fmt: on
 """The paper's Q'(s, a) on the whole observation and the action, and its reward (the env's
 too), from the first step."""
@@ -113,6 +113,8 @@ DEVIATIONS: dict[str, str] = {
   "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
   "forward_ramp": "the env's forward reward rises linearly to 1 at the threshold speed (the "
   "paper's: a step), so that PPO is paid for its first slow steps and learns to walk",
+  "velocity_average_s": "Q' reads the forward velocity averaged over about this long (an added "
+  "observation entry): the speed of a gait, where one step's velocity swings with the stride",
 }
 """Why a recipe departs from the paper, per Config field (README's paper-vs-recipe table)."""
 _ROW_OF = {
@@ -191,6 +193,8 @@ def recipe_table() -> str:
         "posterior_nearest_goal_scale", PAPER_POSTERIOR["posterior_nearest_goal_scale"]
       )
       return f"yes, softmax over {scale * 100:g} cm"
+    if name == "velocity_average_s":
+      return f"{value:g} s"
     if isinstance(value, bool):
       return "yes" if value else "no"
     return f"{value:g}"

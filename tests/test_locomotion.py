@@ -220,6 +220,37 @@ def test_forward_ramp_in_env(compiled_env):
   np.testing.assert_allclose(r1.reward - s1.reward, r1.metrics["forward_reward"], rtol=1e-5)
 
 
+def test_velocity_average_in_env(compiled_env):
+  """`velocity_average_s` appends the exponential average of the forward velocity: 0 after reset,
+  then moved dt / velocity_average_s of the way to each step's velocity."""
+  name = "walker2d_speed"
+  env, jit_reset, _ = compiled_env(name)
+  avg_env = envs_mjx.make(name, velocity_average_s=5 * float(env.dt))  # a fifth per step
+  assert avg_env.observation_size == env.observation_size + 1
+  key = jax.random.PRNGKey(3)
+  s = jax.jit(avg_env.reset)(key)
+  np.testing.assert_array_equal(s.obs[:-1], jit_reset(key).obs)
+  assert s.obs[-1] == 0.0
+  step = jax.jit(avg_env.step)
+  for i in range(4):
+    a = jax.random.uniform(jax.random.PRNGKey(i), (env.action_size,), minval=-1, maxval=1)
+    s1 = step(s, a)
+    want = s.obs[-1] + 0.2 * (s1.metrics["x_velocity"] - s.obs[-1])
+    np.testing.assert_allclose(s1.obs[-1], want, rtol=1e-5, atol=1e-7)
+    s = s1
+  assert s.obs[-1] != 0.0
+  with pytest.raises(ValueError, match="velocity_average_s must be >= 0"):
+    envs_mjx.make(name, velocity_average_s=-1.0)
+  # The humanoid's, by shapes alone (compiling it is slow): one entry more, reset's = step's.
+  plain, avg = (
+    envs_mjx.make("humanoid_speed"),
+    envs_mjx.make("humanoid_speed", velocity_average_s=1),
+  )
+  assert avg.observation_size == plain.observation_size + 1
+  s0 = jax.eval_shape(avg.reset, key)
+  assert _types(jax.eval_shape(avg.step, s0, jnp.zeros(avg.action_size))) == _types(s0)
+
+
 @pytest.mark.parametrize("name", ENVS)
 def test_velocity_obs_indices_hold_the_torso_velocity(compiled_env, name):
   """The entries `--posterior-obs-indices` is documented to take for a velocity posterior."""

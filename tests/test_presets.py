@@ -50,6 +50,18 @@ def test_bad_env_or_posterior_says_what_is_valid():
     presets.preset(PAPER_ENVS[0], "papr")
 
 
+def test_velocity_average_reaches_the_speed_envs_only():
+  for env in PAPER_ENVS:
+    if envs_mjx.accepts(env, "velocity_average_s"):
+      assert make_env(presets.config_for(env, velocity_average_s=0.5), 1)._velocity_average_s == 0.5
+      assert make_env(presets.config_for(env, "paper"), 1)._velocity_average_s == 0.0
+    else:
+      with pytest.raises(ConfigError, match="velocity_average_s applies to the speed envs"):
+        presets.config_for(env, velocity_average_s=0.5).resolved()
+  with pytest.raises(ConfigError, match="finite number of seconds"):
+    presets.config_for("walker2d_speed", velocity_average_s=-1.0).resolved()
+
+
 def test_forward_ramp_reaches_the_speed_envs_only():
   for env in PAPER_ENVS:
     if envs_mjx.accepts(env, "forward_ramp"):
