@@ -235,11 +235,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
         }
       )
     physics_impl.use_physics(self, physics)
-    if velocity_average_s < 0:
-      raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
-    self._d_threshold = d_threshold
-    self._forward_ramp = forward_ramp
-    self._velocity_average_s = float(velocity_average_s)
+    _set_speed_options(self, d_threshold, forward_ramp, velocity_average_s)
 
   @property
   def d_threshold(self) -> float:
@@ -248,7 +244,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   def reset(self, rng: jax.Array) -> State:
     """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
     state = _zero_metrics(super().reset(rng), _WALKER_METRICS)
-    return state.replace(obs=_with_average(self, state.obs, 0.0))
+    return state.replace(obs=_with_average(self, state.obs))
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (6,) in [-1, 1]."""
@@ -279,7 +275,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
       forward_reward=forward_reward,
       y_position=0.0,  # planar model: no y degree of freedom
     )
-    obs = _with_average(self, self._get_obs(ps), _next_average(self, state, x_velocity))
+    obs = _with_average(self, self._get_obs(ps), state, x_velocity)
     return _finish(state, ps, obs, reward, done, metrics)
 
 
@@ -345,11 +341,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     """
     super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
     physics_impl.use_physics(self, physics)
-    if velocity_average_s < 0:
-      raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
-    self._d_threshold = d_threshold
-    self._forward_ramp = forward_ramp
-    self._velocity_average_s = float(velocity_average_s)
+    _set_speed_options(self, d_threshold, forward_ramp, velocity_average_s)
 
   @property
   def d_threshold(self) -> float:
@@ -358,7 +350,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
   def reset(self, rng: jax.Array) -> State:
     """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
     state = _zero_metrics(super().reset(rng), _HUMANOID_METRICS)
-    return state.replace(obs=_with_average(self, state.obs, 0.0))
+    return state.replace(obs=_with_average(self, state.obs))
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (17,) in [-1, 1]."""
@@ -396,7 +388,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
       x_velocity=velocity[0],
       y_velocity=velocity[1],
     )
-    obs = _with_average(self, self._get_obs(ps, action), _next_average(self, state, velocity[0]))
+    obs = _with_average(self, self._get_obs(ps, action), state, velocity[0])
     return _finish(state, ps, obs, reward, done, metrics)
 
 
@@ -436,19 +428,29 @@ _HUMANOID_METRICS = (
 )
 
 
-def _with_average(env: Any, obs: jax.Array, average: jax.Array) -> jax.Array:
-  """`obs` with the running average of the forward velocity appended, where the env keeps one."""
-  return jnp.append(obs, _f32(average)) if env._velocity_average_s > 0 else obs
+def _set_speed_options(
+  env: Any, d_threshold: float, forward_ramp: bool, velocity_average_s: float
+) -> None:
+  """The speed envs' own constructor arguments, checked, onto `env`."""
+  if velocity_average_s < 0:
+    raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
+  env._d_threshold = d_threshold
+  env._forward_ramp = forward_ramp
+  env._velocity_average_s = float(velocity_average_s)
 
 
-def _next_average(env: Any, state: State, velocity: jax.Array) -> jax.Array:
-  """The exponential average of the forward velocity after this step: its last value (the
-  observation's last entry; 0 after a reset) moved `dt / velocity_average_s` of the way to
-  `velocity`."""
+def _with_average(
+  env: Any, obs: jax.Array, state: State | None = None, velocity: jax.Array | None = None
+) -> jax.Array:
+  """`obs` with the exponential average of the forward velocity appended, where the env keeps
+  one: 0 after a reset (no `state`), else the last one (`state.obs`'s last entry) moved
+  `dt / velocity_average_s` of the way to this step's `velocity`."""
   if not env._velocity_average_s > 0:
-    return _f32(0.0)
+    return obs
+  if state is None:
+    return jnp.append(obs, _f32(0.0))
   rate = jnp.minimum(env.dt / env._velocity_average_s, 1.0)
-  return state.obs[-1] + rate * (velocity - state.obs[-1])
+  return jnp.append(obs, _f32(state.obs[-1] + rate * (velocity - state.obs[-1])))
 
 
 def _healthy_and_done(env: Any, is_healthy: jax.Array) -> tuple[jax.Array, jax.Array]:

@@ -265,18 +265,12 @@ class Config:
         f"{self.env} runs on {' and '.join(envs_mjx.implementations(self.env))} physics only, "
         f"not {self.physics!r}"
       )
-    if self.forward_ramp and not envs_mjx.accepts(self.env, "forward_ramp"):
-      speed = [n for n in envs_mjx.names() if envs_mjx.accepts(n, "forward_ramp")]
-      raise ConfigError(
-        f"forward_ramp applies to the speed envs ({', '.join(speed)}), not {self.env}: "
-        "leave it false"
-      )
-    if self.velocity_average_s and not envs_mjx.accepts(self.env, "velocity_average_s"):
-      speed = [n for n in envs_mjx.names() if envs_mjx.accepts(n, "velocity_average_s")]
-      raise ConfigError(
-        f"velocity_average_s applies to the speed envs ({', '.join(speed)}), not {self.env}: "
-        "leave it 0"
-      )
+    for name, off in (("forward_ramp", "false"), ("velocity_average_s", "0")):
+      if getattr(self, name) and not envs_mjx.accepts(self.env, name):
+        speed = [n for n in envs_mjx.names() if envs_mjx.accepts(n, name)]
+        raise ConfigError(
+          f"{name} applies to the speed envs ({', '.join(speed)}), not {self.env}: leave it {off}"
+        )
     if not (math.isfinite(self.velocity_average_s) and self.velocity_average_s >= 0):
       raise ConfigError(
         f"velocity_average_s must be a finite number of seconds >= 0 (0 = none), got "
