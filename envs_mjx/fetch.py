@@ -233,12 +233,20 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     """(N, 3) float32 goal positions, in observation order."""
     return self._goals.copy()
 
-  def nearest_goal_features(self, obs: jax.Array, scale: float = NEAREST_GOAL_SCALE) -> jax.Array:
+  def nearest_goal_features(
+    self, obs: jax.Array, scale: float = NEAREST_GOAL_SCALE, softmax: bool = True
+  ) -> jax.Array:
     """How much nearer the grip is to each goal than to the others: softmax over goals of
     -|grip - goal|^2 / scale^2 (`scale` in m), from the raw observation `[..., obs_size]`, as
     `[..., N]`. Near 1 for the nearest goal anywhere well inside its half (its cell), so only
-    going to different goals tells codes apart (`Config.posterior_nearest_goal`)."""
+    going to different goals tells codes apart (`Config.posterior_nearest_goal`).
+
+    `softmax=False`: each goal's closeness exp(-|grip - goal|^2 / scale^2) on its own, 1 at the
+    goal and near 0 far from it. Far from every goal all are near 0, so going far out in a
+    goal's direction reads as the start does, not as that goal."""
     d2 = jnp.sum((obs[..., None, 0:3] - jnp.asarray(self._goals)) ** 2, axis=-1)
+    if not softmax:
+      return jnp.exp(-d2 / scale**2)
     return jax.nn.softmax(-d2 / scale**2, axis=-1)
 
   restart_reads = ("xpos", "xquat")

@@ -115,6 +115,10 @@ class Config:
   """Length (m) of `posterior_nearest_goal`'s softmax over goals (default: the env's own,
   `envs_mjx.fetch.NEAREST_GOAL_SCALE`): smaller is sharper, so that a gripper stopped between two
   goals reads as the nearer one, not as a place of its own."""
+  posterior_nearest_goal_softmax: bool = True
+  """`posterior_nearest_goal`'s features normalized over goals (a softmax, near 1 anywhere deep
+  in a goal's cell); false: each goal's closeness on its own (1 at the goal, near 0 far from
+  every goal), so that only reaching a goal, not going far out toward it, reads as that goal."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -314,6 +318,11 @@ class Config:
       raise ConfigError(
         "posterior_nearest_goal reads the whole raw observation: use --posterior-raw-obs true "
         "and no --posterior-obs-indices"
+      )
+    if not (self.posterior_nearest_goal or self.posterior_nearest_goal_softmax):
+      raise ConfigError(
+        "posterior_nearest_goal_softmax false changes posterior_nearest_goal's features: use it "
+        "with --posterior-nearest-goal true"
       )
     if not (
       self.posterior_nearest_goal_scale > 0 and math.isfinite(self.posterior_nearest_goal_scale)

@@ -151,7 +151,10 @@ class Learner:
     the env's nearness to each goal of the raw one (`posterior_nearest_goal`), to which
     `posterior_input_noise` is then added."""
     if self.config.posterior_nearest_goal:
-      return self.env.env.nearest_goal_features(obs, self.config.posterior_nearest_goal_scale)
+      c = self.config
+      return self.env.env.nearest_goal_features(
+        obs, c.posterior_nearest_goal_scale, c.posterior_nearest_goal_softmax
+      )
     return obs if self.config.posterior_raw_obs else obs_n
 
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):

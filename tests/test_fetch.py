@@ -279,6 +279,15 @@ def test_nearest_goal_features_tell_only_the_goals_apart(n, compiled_env):
   x = jnp.asarray(np.append(off, obs[0, 3:]), jnp.float32)
   assert 0.5 < env.nearest_goal_features(x)[0] < 0.8
   assert env.nearest_goal_features(x, 0.02)[0] > 0.99
+  # Each goal's closeness on its own (`Config.posterior_nearest_goal_softmax` false): 1 at a
+  # goal, exp(-(15 cm / 10 cm)^2) for every goal at the start, and the place beyond goal 0
+  # reads as the start does, not as goal 0.
+  b = np.asarray(env.nearest_goal_features(jnp.asarray(obs), softmax=False))
+  assert b.shape == (n + 2, n)
+  np.testing.assert_allclose(np.diagonal(b[:n]), 1.0, rtol=1e-5)
+  assert (b[:n] * (1 - np.eye(n))).max() < 0.02  # the other goals, 21-30 cm away
+  np.testing.assert_allclose(b[n], np.exp(-2.25), rtol=0.05)
+  np.testing.assert_allclose(b[n + 1, 0], np.exp(-2.25), rtol=0.05)
 
 
 def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
@@ -312,6 +321,17 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
   )
   with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_scale"):
     dataclasses.replace(cfg, posterior_nearest_goal_scale=0.0).resolved()
+  closeness = inforl_jax.make_learner(
+    dataclasses.replace(cfg, posterior_nearest_goal_softmax=False), data_parallel=False
+  )
+  np.testing.assert_array_equal(
+    closeness.posterior_obs(between, between),
+    env.nearest_goal_features(between, softmax=False),
+  )
+  with pytest.raises(inforl_jax.ConfigError, match="--posterior-nearest-goal true"):
+    dataclasses.replace(
+      cfg, posterior_nearest_goal=False, posterior_nearest_goal_softmax=False
+    ).resolved()
   noisy, _ = learner.posterior_inputs(jax.random.PRNGKey(1), obs_q, jnp.zeros((3, 4)))
   assert noisy.shape == (3, 3) and np.all(noisy != obs_q)
   q = learner.networks.posterior_fn(post, noisy, jnp.zeros((3, 4)))
