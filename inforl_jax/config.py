@@ -112,7 +112,8 @@ class Config:
   (the env's `nearest_goal_features` of the raw observation), not where it is, so that codes
   can differ only in the goal they reach. Needs `posterior_raw_obs`. Not the paper's."""
   posterior_nearest_goal_scale: float = 0.1
-  """Length (m) of `posterior_nearest_goal`'s softmax over goals (default: the env's own,
+  """Length (m) of `posterior_nearest_goal`'s softmax over goals, or of each goal's closeness
+  (`posterior_nearest_goal_softmax` false) (default: the env's own,
   `envs_mjx.fetch.NEAREST_GOAL_SCALE`): smaller is sharper, so that a gripper stopped between two
   goals reads as the nearer one, not as a place of its own."""
   posterior_nearest_goal_softmax: bool = True
