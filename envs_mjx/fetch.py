@@ -234,7 +234,11 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     return self._goals.copy()
 
   def nearest_goal_features(
-    self, obs: jax.Array, scale: float = NEAREST_GOAL_SCALE, softmax: bool = True
+    self,
+    obs: jax.Array,
+    scale: float = NEAREST_GOAL_SCALE,
+    softmax: bool = True,
+    reach: float = 0.0,
   ) -> jax.Array:
     """How much nearer the grip is to each goal than to the others: softmax over goals of
     -|grip - goal|^2 / scale^2 (`scale` in m), from the raw observation `[..., obs_size]`, as
@@ -243,11 +247,19 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
 
     `softmax=False`: each goal's closeness exp(-|grip - goal|^2 / scale^2) on its own, 1 at the
     goal and near 0 far from it. Far from every goal all are near 0, so going far out in a
-    goal's direction reads as the start does, not as that goal."""
+    goal's direction reads as the start does, not as that goal.
+
+    `reach` > 0 (m): the softmax is mixed with the uniform 1/N by the closeness to the nearest
+    goal, g = exp(-min |grip - goal|^2 / reach^2): one-hot at a goal, 1/N far from every goal,
+    so the features grow toward the goal of the cell and going far out reads as the start."""
     d2 = jnp.sum((obs[..., None, 0:3] - jnp.asarray(self._goals)) ** 2, axis=-1)
     if not softmax:
       return jnp.exp(-d2 / scale**2)
-    return jax.nn.softmax(-d2 / scale**2, axis=-1)
+    cell = jax.nn.softmax(-d2 / scale**2, axis=-1)
+    if reach <= 0:
+      return cell
+    g = jnp.exp(-jnp.min(d2, axis=-1, keepdims=True) / reach**2)
+    return g * cell + (1.0 - g) / self.n_goals
 
   restart_reads = ("xpos", "xquat")
   """Pipeline-state fields `step` reads before the physics recomputes them (the gripper pose the

@@ -120,6 +120,10 @@ class Config:
   """`posterior_nearest_goal`'s features normalized over goals (a softmax, near 1 anywhere deep
   in a goal's cell); false: each goal's closeness on its own (1 at the goal, near 0 far from
   every goal), so that only reaching a goal, not going far out toward it, reads as that goal."""
+  posterior_nearest_goal_reach: float = 0.0
+  """Length (m) over which `posterior_nearest_goal`'s softmax fades to 1/N away from the nearest
+  goal (0: it does not), so that the features grow toward the goal of the cell and going far
+  out reads as the start does."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -324,6 +328,20 @@ class Config:
       raise ConfigError(
         "posterior_nearest_goal_softmax false changes posterior_nearest_goal's features: use it "
         "with --posterior-nearest-goal true"
+      )
+    if self.posterior_nearest_goal_reach != 0 and not (
+      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
+    ):
+      raise ConfigError(
+        "posterior_nearest_goal_reach fades posterior_nearest_goal's softmax: use it with "
+        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
+      )
+    if not (
+      self.posterior_nearest_goal_reach >= 0 and math.isfinite(self.posterior_nearest_goal_reach)
+    ):
+      raise ConfigError(
+        "posterior_nearest_goal_reach must be a finite length >= 0 (m; 0 = off), got "
+        f"{self.posterior_nearest_goal_reach}"
       )
     if not (
       self.posterior_nearest_goal_scale > 0 and math.isfinite(self.posterior_nearest_goal_scale)

@@ -153,7 +153,10 @@ class Learner:
     if self.config.posterior_nearest_goal:
       c = self.config
       return self.env.env.nearest_goal_features(
-        obs, c.posterior_nearest_goal_scale, c.posterior_nearest_goal_softmax
+        obs,
+        c.posterior_nearest_goal_scale,
+        c.posterior_nearest_goal_softmax,
+        c.posterior_nearest_goal_reach,
       )
     return obs if self.config.posterior_raw_obs else obs_n
 

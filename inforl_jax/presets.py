@@ -89,7 +89,8 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_obs_indices=(), posterior_action=True, posterior_monotone=False,
   posterior_raw_obs=False, posterior_nearest_goal=False,
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale,
-  posterior_nearest_goal_softmax=True, posterior_input_noise=0.0,
+  posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
+  posterior_input_noise=0.0,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
@@ -124,6 +125,7 @@ _ROW_OF = {
   "posterior_fall_steps": "posterior_final_share",
   "posterior_nearest_goal_scale": "posterior_nearest_goal",
   "posterior_nearest_goal_softmax": "posterior_nearest_goal",
+  "posterior_nearest_goal_reach": "posterior_nearest_goal",
 }
 """Fields of `PAPER_POSTERIOR` that share another field's row of the table (one schedule)."""
 
@@ -197,7 +199,9 @@ def recipe_table() -> str:
       kind = (
         "softmax" if recipe.get("posterior_nearest_goal_softmax", True) else "each goal's closeness"
       )
-      return f"yes, {kind} over {scale * 100:g} cm"
+      reach = recipe.get("posterior_nearest_goal_reach", 0.0)
+      fade = f", fading over {reach * 100:g} cm from the goals" if reach else ""
+      return f"yes, {kind} over {scale * 100:g} cm{fade}"
     if name == "velocity_average_s":
       return f"{value:g} s"
     if isinstance(value, bool):

@@ -288,6 +288,17 @@ def test_nearest_goal_features_tell_only_the_goals_apart(n, compiled_env):
   assert (b[:n] * (1 - np.eye(n))).max() < 0.02  # the other goals, 21-30 cm away
   np.testing.assert_allclose(b[n], np.exp(-2.25), rtol=0.05)
   np.testing.assert_allclose(b[n + 1, 0], np.exp(-2.25), rtol=0.05)
+  # The softmax faded over 10 cm (`Config.posterior_nearest_goal_reach`): still one-hot at the
+  # goals and 1/N at the start, but the place beyond goal 0 now reads nearly as the start does,
+  # and halfway to goal 0 reads as goal 0 more than beyond it does.
+  r = np.asarray(env.nearest_goal_features(jnp.asarray(obs), 0.02, reach=0.1))
+  np.testing.assert_allclose(r.sum(-1), 1.0, rtol=1e-6)
+  np.testing.assert_allclose(r[:n], np.eye(n), atol=1e-4)
+  np.testing.assert_allclose(r[n], 1.0 / n, atol=1e-4)
+  g = np.exp(-2.25)  # 15 cm beyond goal 0, over a 10 cm reach
+  np.testing.assert_allclose(r[n + 1], g * np.eye(n)[0] + (1 - g) / n, atol=2e-3)
+  half = jnp.asarray(np.append((goals[0] + fetch.RESET_GRIP_POS) / 2, obs[0, 3:]), jnp.float32)
+  assert env.nearest_goal_features(half, 0.02, reach=0.1)[0] > r[n + 1, 0] + 0.2
 
 
 def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
@@ -332,6 +343,18 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
     dataclasses.replace(
       cfg, posterior_nearest_goal=False, posterior_nearest_goal_softmax=False
     ).resolved()
+  faded = inforl_jax.make_learner(
+    dataclasses.replace(cfg, posterior_nearest_goal_scale=0.02, posterior_nearest_goal_reach=0.1),
+    data_parallel=False,
+  )
+  np.testing.assert_array_equal(
+    faded.posterior_obs(between, between), env.nearest_goal_features(between, 0.02, reach=0.1)
+  )
+  for bad in (dict(posterior_nearest_goal_softmax=False), dict(posterior_nearest_goal=False)):
+    with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_reach fades"):
+      dataclasses.replace(cfg, posterior_nearest_goal_reach=0.1, **bad).resolved()
+  with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
+    dataclasses.replace(cfg, posterior_nearest_goal_reach=-0.1).resolved()
   noisy, _ = learner.posterior_inputs(jax.random.PRNGKey(1), obs_q, jnp.zeros((3, 4)))
   assert noisy.shape == (3, 3) and np.all(noisy != obs_q)
   q = learner.networks.posterior_fn(post, noisy, jnp.zeros((3, 4)))
