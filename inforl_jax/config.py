@@ -280,11 +280,6 @@ class Config:
         raise ConfigError(
           f"{name} applies to the speed envs ({', '.join(speed)}), not {self.env}: leave it {off}"
         )
-    if not (math.isfinite(self.velocity_average_s) and self.velocity_average_s >= 0):
-      raise ConfigError(
-        f"velocity_average_s must be a finite number of seconds >= 0 (0 = none), got "
-        f"{self.velocity_average_s}"
-      )
     for name in ("warp_contacts_per_world", "warp_constraints_per_world"):
       if getattr(self, name) < 0:
         raise ConfigError(
@@ -306,11 +301,6 @@ class Config:
     if self.posterior_monotone and self.latent != "continuous":
       raise ConfigError(
         "posterior_monotone needs a continuous code (a monotone Q' predicts c itself, not logits)"
-      )
-    if not (self.posterior_input_noise >= 0 and math.isfinite(self.posterior_input_noise)):
-      raise ConfigError(
-        "posterior_input_noise must be a finite number >= 0 (0 = no noise), got "
-        f"{self.posterior_input_noise}"
       )
     if any(i < 0 for i in self.posterior_obs_indices) or (
       len(set(self.posterior_obs_indices)) != len(self.posterior_obs_indices)
@@ -336,24 +326,16 @@ class Config:
         "posterior_nearest_goal_reach fades posterior_nearest_goal's softmax: use it with "
         "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
       )
-    if not (
-      self.posterior_nearest_goal_reach >= 0 and math.isfinite(self.posterior_nearest_goal_reach)
+    for name, what, bound, note in (
+      ("velocity_average_s", "number of seconds", ">= 0", " (0 = none)"),
+      ("posterior_input_noise", "number", ">= 0", " (0 = no noise)"),
+      ("posterior_nearest_goal_reach", "length", ">= 0", " (m; 0 = off)"),
+      ("posterior_nearest_goal_scale", "length", "> 0", " (m)"),
+      ("posterior_weight", "number", ">= 0", " (lambda)"),
     ):
-      raise ConfigError(
-        "posterior_nearest_goal_reach must be a finite length >= 0 (m; 0 = off), got "
-        f"{self.posterior_nearest_goal_reach}"
-      )
-    if not (
-      self.posterior_nearest_goal_scale > 0 and math.isfinite(self.posterior_nearest_goal_scale)
-    ):
-      raise ConfigError(
-        "posterior_nearest_goal_scale must be a finite length > 0 (m), got "
-        f"{self.posterior_nearest_goal_scale}"
-      )
-    if not (self.posterior_weight >= 0 and math.isfinite(self.posterior_weight)):
-      raise ConfigError(
-        f"posterior_weight (lambda) must be a finite number >= 0, got {self.posterior_weight}"
-      )
+      value = getattr(self, name)
+      if not (math.isfinite(value) and (value > 0 if bound == "> 0" else value >= 0)):
+        raise ConfigError(f"{name} must be a finite {what} {bound}{note}, got {value}")
     if not 0.0 <= self.posterior_final_share <= 1.0:
       raise ConfigError(
         f"posterior_final_share must be in [0, 1] (1 = no fall), got {self.posterior_final_share}"
