@@ -124,6 +124,11 @@ class Config:
   """Length (m) over which `posterior_nearest_goal`'s softmax fades to 1/N away from the nearest
   goal (0: it does not), so that the features grow toward the goal of the cell and going far
   out reads as the start does."""
+  posterior_nearest_goal_final_scale: float = 0.0
+  """Length (m) that `posterior_nearest_goal_scale` shrinks to, geometrically, while lambda
+  falls (`posterior_fall_*`); 0 = it stays. Soft while the codes spread (a code in a taken cell
+  is pulled toward a free one), sharp while they settle (anywhere in a cell reads as its goal, so
+  r_post is flat there and the env reward alone brings the code in)."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -314,6 +319,13 @@ class Config:
         "posterior_nearest_goal reads the whole raw observation: use --posterior-raw-obs true "
         "and no --posterior-obs-indices"
       )
+    if self.posterior_nearest_goal_final_scale != 0 and not (
+      self.posterior_nearest_goal and self.posterior_fall_steps > 0
+    ):
+      raise ConfigError(
+        "posterior_nearest_goal_final_scale sharpens posterior_nearest_goal's features while "
+        "lambda falls: use it with --posterior-nearest-goal true and --posterior-fall-steps > 0"
+      )
     if not (self.posterior_nearest_goal or self.posterior_nearest_goal_softmax):
       raise ConfigError(
         "posterior_nearest_goal_softmax false changes posterior_nearest_goal's features: use it "
@@ -331,6 +343,7 @@ class Config:
       ("posterior_input_noise", "number", ">= 0", " (0 = no noise)"),
       ("posterior_nearest_goal_reach", "length", ">= 0", " (m; 0 = off)"),
       ("posterior_nearest_goal_scale", "length", "> 0", " (m)"),
+      ("posterior_nearest_goal_final_scale", "length", ">= 0", " (m; 0 = it stays)"),
       ("posterior_weight", "number", ">= 0", " (lambda)"),
     ):
       value = getattr(self, name)

@@ -146,19 +146,21 @@ class Learner:
       return keys[:n], keys[n]
     return jax.random.split(key, n), None
 
-  def posterior_obs(self, obs: jax.Array, obs_n: jax.Array) -> jax.Array:
-    """The observation Q' reads: the normalized one, the raw one (`posterior_raw_obs`), or
-    the env's nearness to each goal of the raw one (`posterior_nearest_goal`), to which
-    `posterior_input_noise` is then added."""
-    if self.config.posterior_nearest_goal:
-      c = self.config
+  def posterior_obs(self, obs: jax.Array, obs_n: jax.Array, iteration: jax.Array) -> jax.Array:
+    """The observation Q' reads at `iteration`: the normalized one, the raw one
+    (`posterior_raw_obs`), or the env's nearness to each goal of the raw one
+    (`posterior_nearest_goal`, its scale shrinking while lambda falls with
+    `posterior_nearest_goal_final_scale`), to which `posterior_input_noise` is then added."""
+    c = self.config
+    if c.posterior_nearest_goal:
+      scale = c.posterior_nearest_goal_scale
+      if c.posterior_nearest_goal_final_scale:
+        ratio = c.posterior_nearest_goal_final_scale / scale
+        scale = scale * ratio ** _progress(iteration, *c.posterior_fall)
       return self.env.env.nearest_goal_features(
-        obs,
-        c.posterior_nearest_goal_scale,
-        c.posterior_nearest_goal_softmax,
-        c.posterior_nearest_goal_reach,
+        obs, scale, c.posterior_nearest_goal_softmax, c.posterior_nearest_goal_reach
       )
-    return obs if self.config.posterior_raw_obs else obs_n
+    return obs if c.posterior_raw_obs else obs_n
 
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):
     """Q'(s, a)'s inputs (`obs_n`: from `posterior_obs`), with `posterior_input_noise` added
@@ -239,16 +241,12 @@ class Learner:
     delay, then a linear ramp to 1; with `posterior_final_share` < 1, a linear fall to it
     (`Config.posterior_fall`). Exactly 1.0 (a Python float, so the program is unchanged)
     without a schedule."""
-
-    def progress(start: int, length: int) -> jax.Array:  # 0 before start, 1 after start + length
-      t = (iteration - start).astype(jnp.float32)
-      return jnp.clip((t + 1.0) / max(length, 1), 0.0, 1.0)
-
     delay, ramp = self.config.posterior_schedule
     share = self.config.posterior_final_share
-    scale = progress(delay, ramp) if delay or ramp else 1.0
+    scale = _progress(iteration, delay, ramp) if delay or ramp else 1.0
     if share < 1.0:
-      scale = jnp.minimum(scale, 1.0 - (1.0 - share) * progress(*self.config.posterior_fall))
+      fall = _progress(iteration, *self.config.posterior_fall)
+      scale = jnp.minimum(scale, 1.0 - (1.0 - share) * fall)
     return scale
 
   # --- the iteration ---------------------------------------------------------------------
@@ -273,7 +271,7 @@ class Learner:
     stats = update_stats(ts.obs_stats, data.obs) if c.normalize_observations else ts.obs_stats
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
-    obs_q = self.posterior_obs(data.obs, obs_n)
+    obs_q = self.posterior_obs(data.obs, obs_n, ts.iteration)
     r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_q, data, key_noise)
     weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
     rewards = (data.reward + weight * r_post) * c.reward_scaling
@@ -332,6 +330,12 @@ class Learner:
       return self.iteration(ts, jax.random.fold_in(key, ts.iteration), hyper)
 
     return jax.lax.scan(body, ts, None, length=num_iterations)
+
+
+def _progress(iteration: jax.Array, start: int, length: int) -> jax.Array:
+  """0 before iteration `start`, rising linearly to 1 at `start + length` (iterations)."""
+  t = (iteration - start).astype(jnp.float32)
+  return jnp.clip((t + 1.0) / max(length, 1), 0.0, 1.0)
 
 
 def make_env(config: Config, worlds: int):

@@ -90,6 +90,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_raw_obs=False, posterior_nearest_goal=False,
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale,
   posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
+  posterior_nearest_goal_final_scale=0.0,
   posterior_input_noise=0.0,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
@@ -126,6 +127,7 @@ _ROW_OF = {
   "posterior_nearest_goal_scale": "posterior_nearest_goal",
   "posterior_nearest_goal_softmax": "posterior_nearest_goal",
   "posterior_nearest_goal_reach": "posterior_nearest_goal",
+  "posterior_nearest_goal_final_scale": "posterior_nearest_goal",
 }
 """Fields of `PAPER_POSTERIOR` that share another field's row of the table (one schedule)."""
 
@@ -201,7 +203,9 @@ def recipe_table() -> str:
       )
       reach = recipe.get("posterior_nearest_goal_reach", 0.0)
       fade = f", fading over {reach * 100:g} cm from the goals" if reach else ""
-      return f"yes, {kind} over {scale * 100:g} cm{fade}"
+      final = recipe.get("posterior_nearest_goal_final_scale", 0.0)
+      sharpen = f", {final * 100:g} cm once λ has fallen" if final else ""
+      return f"yes, {kind} over {scale * 100:g} cm{sharpen}{fade}"
     if name == "velocity_average_s":
       return f"{value:g} s"
     if isinstance(value, bool):

@@ -321,14 +321,14 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
   env = learner.env.env
   obs = np.zeros((3, env.observation_size), np.float32)
   obs[:, :3] = env.goals
-  obs_q = learner.posterior_obs(jnp.asarray(obs), jnp.full(obs.shape, 7.0))
+  obs_q = learner.posterior_obs(jnp.asarray(obs), jnp.full(obs.shape, 7.0), 0)
   np.testing.assert_array_equal(obs_q, env.nearest_goal_features(jnp.asarray(obs)))
   sharp = inforl_jax.make_learner(
     dataclasses.replace(cfg, posterior_nearest_goal_scale=0.02), data_parallel=False
   )
   between = jnp.asarray((obs[:1] + obs[1:2]) / 2 + np.eye(1, obs.shape[1], 0, np.float32) * 0.01)
   np.testing.assert_array_equal(
-    sharp.posterior_obs(between, between), env.nearest_goal_features(between, 0.02)
+    sharp.posterior_obs(between, between, 0), env.nearest_goal_features(between, 0.02)
   )
   with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_scale"):
     dataclasses.replace(cfg, posterior_nearest_goal_scale=0.0).resolved()
@@ -336,7 +336,7 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
     dataclasses.replace(cfg, posterior_nearest_goal_softmax=False), data_parallel=False
   )
   np.testing.assert_array_equal(
-    closeness.posterior_obs(between, between),
+    closeness.posterior_obs(between, between, 0),
     env.nearest_goal_features(between, softmax=False),
   )
   with pytest.raises(inforl_jax.ConfigError, match="--posterior-nearest-goal true"):
@@ -348,13 +348,32 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
     data_parallel=False,
   )
   np.testing.assert_array_equal(
-    faded.posterior_obs(between, between), env.nearest_goal_features(between, 0.02, reach=0.1)
+    faded.posterior_obs(between, between, 0), env.nearest_goal_features(between, 0.02, reach=0.1)
   )
   for bad in (dict(posterior_nearest_goal_softmax=False), dict(posterior_nearest_goal=False)):
     with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_reach fades"):
       dataclasses.replace(cfg, posterior_nearest_goal_reach=0.1, **bad).resolved()
   with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
     dataclasses.replace(cfg, posterior_nearest_goal_reach=-0.1).resolved()
+  # the scale shrinks geometrically from 10 to 2 cm over lambda's fall (iterations 2 to 6)
+  spi = cfg.steps_per_iteration
+  fall = dict(posterior_fall_start_steps=2 * spi, posterior_fall_steps=4 * spi)
+  sharpening = inforl_jax.make_learner(
+    dataclasses.replace(cfg, posterior_nearest_goal_final_scale=0.02, **fall),
+    data_parallel=False,
+  )
+  for it, scale in ((0, 0.1), (1, 0.1), (3, (0.1 * 0.02) ** 0.5), (5, 0.02), (50, 0.02)):
+    np.testing.assert_allclose(
+      sharpening.posterior_obs(between, between, jnp.int32(it)),
+      env.nearest_goal_features(between, scale),
+      rtol=1e-5,
+      atol=1e-6,
+      err_msg=str(it),
+    )
+  with pytest.raises(inforl_jax.ConfigError, match="--posterior-fall-steps > 0"):
+    dataclasses.replace(cfg, posterior_nearest_goal_final_scale=0.02).resolved()
+  with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
+    dataclasses.replace(cfg, posterior_nearest_goal_final_scale=-0.02, **fall).resolved()
   noisy, _ = learner.posterior_inputs(jax.random.PRNGKey(1), obs_q, jnp.zeros((3, 4)))
   assert noisy.shape == (3, 3) and np.all(noisy != obs_q)
   q = learner.networks.posterior_fn(post, noisy, jnp.zeros((3, 4)))

@@ -55,7 +55,7 @@ def rollout(
     _, action, _ = act(key_t, state.obs, code)
     obs_n = normalize(ts.obs_stats, state.obs, norm)
     post = learner.networks.posterior_fn(
-      ts.posterior_params, learner.posterior_obs(state.obs, obs_n), action
+      ts.posterior_params, learner.posterior_obs(state.obs, obs_n, ts.iteration), action
     )
     nxt = jax.vmap(env.step)(state, action)
     finite = physics_finite(nxt)
