@@ -159,7 +159,68 @@ class AntDirection(ShapeObservationSize, ant.Ant):
     return _finish(state, ps, self._get_obs(ps), reward, done, metrics)
 
 
-class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
+_ANT_METRICS = (
+  "reward_forward",
+  "reward_survive",
+  "reward_ctrl",
+  "reward_contact",
+  "x_position",
+  "y_position",
+  "distance_from_origin",
+  "x_velocity",
+  "y_velocity",
+  "forward_reward",
+)
+_WALKER_METRICS = (
+  "reward_forward",
+  "reward_ctrl",
+  "reward_healthy",
+  "x_position",
+  "x_velocity",
+  "forward_reward",
+  "y_position",
+)
+_HUMANOID_METRICS = (
+  "forward_reward",
+  "reward_linvel",
+  "reward_quadctrl",
+  "reward_alive",
+  "x_position",
+  "y_position",
+  "distance_from_origin",
+  "x_velocity",
+  "y_velocity",
+)
+
+
+class _SpeedEnv:
+  """What the speed envs share: their own constructor options, `d_threshold`, and a reset with
+  their metrics (`_METRICS`) zeroed and the velocity average started. Between
+  `ShapeObservationSize` and the Brax env among the bases."""
+
+  _METRICS: tuple[str, ...] = ()
+
+  def _set_speed_options(
+    self, d_threshold: float, forward_ramp: bool, velocity_average_s: float
+  ) -> None:
+    """The speed envs' own constructor arguments, checked, onto the env."""
+    if velocity_average_s < 0:
+      raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
+    self._d_threshold = d_threshold
+    self._forward_ramp = forward_ramp
+    self._velocity_average_s = float(velocity_average_s)
+
+  @property
+  def d_threshold(self) -> float:
+    return self._d_threshold
+
+  def reset(self, rng: jax.Array) -> State:
+    """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
+    state = _zero_metrics(super().reset(rng), self._METRICS)  # type: ignore[misc]
+    return state.replace(obs=_with_average(self, state.obs))
+
+
+class Walker2dSpeed(ShapeObservationSize, _SpeedEnv, walker2d.Walker2d):
   """Brax Walker2d, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(x_prev, x, d_threshold)` + healthy_reward
@@ -200,6 +261,8 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
   velocity_obs_indices = (8,)
   """Observation entry holding the torso's x velocity (`qvel[0]`)."""
 
+  _METRICS = _WALKER_METRICS
+
   def __init__(
     self,
     d_threshold: float = 0.005,
@@ -235,16 +298,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
         }
       )
     physics_impl.use_physics(self, physics)
-    _set_speed_options(self, d_threshold, forward_ramp, velocity_average_s)
-
-  @property
-  def d_threshold(self) -> float:
-    return self._d_threshold
-
-  def reset(self, rng: jax.Array) -> State:
-    """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
-    state = _zero_metrics(super().reset(rng), _WALKER_METRICS)
-    return state.replace(obs=_with_average(self, state.obs))
+    self._set_speed_options(d_threshold, forward_ramp, velocity_average_s)
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (6,) in [-1, 1]."""
@@ -279,7 +333,7 @@ class Walker2dSpeed(ShapeObservationSize, walker2d.Walker2d):
     return _finish(state, ps, obs, reward, done, metrics)
 
 
-class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
+class HumanoidSpeed(ShapeObservationSize, _SpeedEnv, humanoid.Humanoid):
   """Brax Humanoid, rewarded 1 per step for moving forward faster than a threshold (paper §4).
 
   Reward = `forward_reward_weight * speed_forward_reward(com_x_prev, com_x, d_threshold)`
@@ -314,6 +368,8 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
   velocity_obs_indices = (22,)
   """Observation entry holding the torso's x velocity (`qvel[0]`, the free joint's)."""
 
+  _METRICS = _HUMANOID_METRICS
+
   def __init__(
     self,
     d_threshold: float = 0.012,
@@ -341,16 +397,7 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
     """
     super().__init__(forward_reward_weight=forward_reward_weight, backend=backend, **kwargs)
     physics_impl.use_physics(self, physics)
-    _set_speed_options(self, d_threshold, forward_ramp, velocity_average_s)
-
-  @property
-  def d_threshold(self) -> float:
-    return self._d_threshold
-
-  def reset(self, rng: jax.Array) -> State:
-    """Brax's reset (uniform q and qd noise); `rng`: PRNG key. Returns a fresh state."""
-    state = _zero_metrics(super().reset(rng), _HUMANOID_METRICS)
-    return state.replace(obs=_with_average(self, state.obs))
+    self._set_speed_options(d_threshold, forward_ramp, velocity_average_s)
 
   def step(self, state: State, action: jax.Array) -> State:
     """One env step; `action`: (17,) in [-1, 1]."""
@@ -394,49 +441,6 @@ class HumanoidSpeed(ShapeObservationSize, humanoid.Humanoid):
 
 # Metric names per env (with `physics_overflow`, which `_finish` adds): reset zeroes exactly these
 # and step writes exactly these, so both return the same pytree structure.
-_ANT_METRICS = (
-  "reward_forward",
-  "reward_survive",
-  "reward_ctrl",
-  "reward_contact",
-  "x_position",
-  "y_position",
-  "distance_from_origin",
-  "x_velocity",
-  "y_velocity",
-  "forward_reward",
-)
-_WALKER_METRICS = (
-  "reward_forward",
-  "reward_ctrl",
-  "reward_healthy",
-  "x_position",
-  "x_velocity",
-  "forward_reward",
-  "y_position",
-)
-_HUMANOID_METRICS = (
-  "forward_reward",
-  "reward_linvel",
-  "reward_quadctrl",
-  "reward_alive",
-  "x_position",
-  "y_position",
-  "distance_from_origin",
-  "x_velocity",
-  "y_velocity",
-)
-
-
-def _set_speed_options(
-  env: Any, d_threshold: float, forward_ramp: bool, velocity_average_s: float
-) -> None:
-  """The speed envs' own constructor arguments, checked, onto `env`."""
-  if velocity_average_s < 0:
-    raise ValueError(f"velocity_average_s must be >= 0 (0 = none), got {velocity_average_s}")
-  env._d_threshold = d_threshold
-  env._forward_ramp = forward_ramp
-  env._velocity_average_s = float(velocity_average_s)
 
 
 def _with_average(
