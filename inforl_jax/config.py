@@ -125,10 +125,15 @@ class Config:
   goal (0: it does not), so that the features grow toward the goal of the cell and going far
   out reads as the start does."""
   posterior_nearest_goal_final_scale: float = 0.0
-  """Length (m) that `posterior_nearest_goal_scale` shrinks to, geometrically, while lambda
-  falls (`posterior_fall_*`); 0 = it stays. Soft while the codes spread (a code in a taken cell
-  is pulled toward a free one), sharp while they settle (anywhere in a cell reads as its goal, so
-  r_post is flat there and the env reward alone brings the code in)."""
+  """Length (m) that `posterior_nearest_goal_scale` shrinks to, geometrically, from
+  `posterior_sharpen_start_steps` over `posterior_sharpen_steps`; 0 = it stays. Soft while the
+  codes spread (a code in a taken cell is pulled toward a free one), sharp while they settle
+  (anywhere in a cell reads as its goal, so r_post is flat there and the env reward alone brings
+  the code in)."""
+  posterior_sharpen_start_steps: int = 0
+  """Env steps before the nearest-goal scale starts to shrink (`posterior_nearest_goal_final_scale`)."""
+  posterior_sharpen_steps: int = 0
+  """Env steps over which it shrinks to its final length."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -239,6 +244,14 @@ class Config:
     return self._iterations(self.posterior_delay_steps), self._iterations(self.posterior_ramp_steps)
 
   @property
+  def posterior_sharpen(self) -> tuple[int, int]:
+    """(start, length) of the nearest-goal scale's shrinking, in iterations."""
+    return (
+      self._iterations(self.posterior_sharpen_start_steps),
+      self._iterations(self.posterior_sharpen_steps),
+    )
+
+  @property
   def posterior_fall(self) -> tuple[int, int]:
     """(start, length) of lambda's fall to `posterior_final_share`, in iterations."""
     return (
@@ -320,11 +333,11 @@ class Config:
         "and no --posterior-obs-indices"
       )
     if self.posterior_nearest_goal_final_scale != 0 and not (
-      self.posterior_nearest_goal and self.posterior_fall_steps > 0
+      self.posterior_nearest_goal and self.posterior_sharpen_steps > 0
     ):
       raise ConfigError(
-        "posterior_nearest_goal_final_scale sharpens posterior_nearest_goal's features while "
-        "lambda falls: use it with --posterior-nearest-goal true and --posterior-fall-steps > 0"
+        "posterior_nearest_goal_final_scale sharpens posterior_nearest_goal's features: use it "
+        "with --posterior-nearest-goal true and --posterior-sharpen-steps > 0"
       )
     if not (self.posterior_nearest_goal or self.posterior_nearest_goal_softmax):
       raise ConfigError(
@@ -358,6 +371,8 @@ class Config:
       "posterior_ramp_steps",
       "posterior_fall_start_steps",
       "posterior_fall_steps",
+      "posterior_sharpen_start_steps",
+      "posterior_sharpen_steps",
     ):
       if getattr(self, name) < 0:
         raise ConfigError(f"{name} must be >= 0 (0 = none), got {getattr(self, name)}")

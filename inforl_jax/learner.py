@@ -149,14 +149,14 @@ class Learner:
   def posterior_obs(self, obs: jax.Array, obs_n: jax.Array, iteration: jax.Array) -> jax.Array:
     """The observation Q' reads at `iteration`: the normalized one, the raw one
     (`posterior_raw_obs`), or the env's nearness to each goal of the raw one
-    (`posterior_nearest_goal`, its scale shrinking while lambda falls with
+    (`posterior_nearest_goal`, its scale shrinking with
     `posterior_nearest_goal_final_scale`), to which `posterior_input_noise` is then added."""
     c = self.config
     if c.posterior_nearest_goal:
       scale = c.posterior_nearest_goal_scale
       if c.posterior_nearest_goal_final_scale:
         ratio = c.posterior_nearest_goal_final_scale / scale
-        scale = scale * ratio ** _progress(iteration, *c.posterior_fall)
+        scale = scale * ratio ** _progress(iteration, *c.posterior_sharpen)
       return self.env.env.nearest_goal_features(
         obs, scale, c.posterior_nearest_goal_softmax, c.posterior_nearest_goal_reach
       )

@@ -90,7 +90,8 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_raw_obs=False, posterior_nearest_goal=False,
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale,
   posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
-  posterior_nearest_goal_final_scale=0.0,
+  posterior_nearest_goal_final_scale=0.0, posterior_sharpen_start_steps=0,
+  posterior_sharpen_steps=0,
   posterior_input_noise=0.0,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
@@ -128,6 +129,8 @@ _ROW_OF = {
   "posterior_nearest_goal_softmax": "posterior_nearest_goal",
   "posterior_nearest_goal_reach": "posterior_nearest_goal",
   "posterior_nearest_goal_final_scale": "posterior_nearest_goal",
+  "posterior_sharpen_start_steps": "posterior_nearest_goal",
+  "posterior_sharpen_steps": "posterior_nearest_goal",
 }
 """Fields of `PAPER_POSTERIOR` that share another field's row of the table (one schedule)."""
 
@@ -204,7 +207,11 @@ def recipe_table() -> str:
       reach = recipe.get("posterior_nearest_goal_reach", 0.0)
       fade = f", fading over {reach * 100:g} cm from the goals" if reach else ""
       final = recipe.get("posterior_nearest_goal_final_scale", 0.0)
-      sharpen = f", {final * 100:g} cm once λ has fallen" if final else ""
+      start = recipe.get("posterior_sharpen_start_steps", 0) / 1e6
+      length = recipe.get("posterior_sharpen_steps", 0) / 1e6
+      sharpen = (
+        f", sharpening to {final * 100:g} cm from {start:g}M over {length:g}M" if final else ""
+      )
       return f"yes, {kind} over {scale * 100:g} cm{sharpen}{fade}"
     if name == "velocity_average_s":
       return f"{value:g} s"

@@ -355,9 +355,9 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
       dataclasses.replace(cfg, posterior_nearest_goal_reach=0.1, **bad).resolved()
   with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
     dataclasses.replace(cfg, posterior_nearest_goal_reach=-0.1).resolved()
-  # the scale shrinks geometrically from 10 to 2 cm over lambda's fall (iterations 2 to 6)
+  # the scale shrinks geometrically from 10 to 2 cm over iterations 2 to 6
   spi = cfg.steps_per_iteration
-  fall = dict(posterior_fall_start_steps=2 * spi, posterior_fall_steps=4 * spi)
+  fall = dict(posterior_sharpen_start_steps=2 * spi, posterior_sharpen_steps=4 * spi)
   sharpening = inforl_jax.make_learner(
     dataclasses.replace(cfg, posterior_nearest_goal_final_scale=0.02, **fall),
     data_parallel=False,
@@ -370,7 +370,7 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
       atol=1e-6,
       err_msg=str(it),
     )
-  with pytest.raises(inforl_jax.ConfigError, match="--posterior-fall-steps > 0"):
+  with pytest.raises(inforl_jax.ConfigError, match="--posterior-sharpen-steps > 0"):
     dataclasses.replace(cfg, posterior_nearest_goal_final_scale=0.02).resolved()
   with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
     dataclasses.replace(cfg, posterior_nearest_goal_final_scale=-0.02, **fall).resolved()
