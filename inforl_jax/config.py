@@ -131,7 +131,8 @@ class Config:
   (anywhere in a cell reads as its goal, so r_post is flat there and the env reward alone brings
   the code in)."""
   posterior_sharpen_start_steps: int = 0
-  """Env steps before the nearest-goal scale starts to shrink (`posterior_nearest_goal_final_scale`)."""
+  """Env steps before the nearest-goal scale starts to shrink to
+  `posterior_nearest_goal_final_scale`."""
   posterior_sharpen_steps: int = 0
   """Env steps over which it shrinks to its final length."""
 
