@@ -358,11 +358,12 @@ class Config:
       ("posterior_nearest_goal_reach", "length", ">= 0", " (m; 0 = off)"),
       ("posterior_nearest_goal_scale", "length", "> 0", " (m)"),
       ("posterior_nearest_goal_final_scale", "length", ">= 0", " (m; 0 = it stays)"),
-      ("posterior_weight", "number", ">= 0", " (lambda)"),
+      ("posterior_weight", "number", ">= 0", ""),
     ):
       value = getattr(self, name)
       if not (math.isfinite(value) and (value > 0 if bound == "> 0" else value >= 0)):
-        raise ConfigError(f"{name} must be a finite {what} {bound}{note}, got {value}")
+        label = "posterior_weight (lambda)" if name == "posterior_weight" else name
+        raise ConfigError(f"{label} must be a finite {what} {bound}{note}, got {value}")
     if not 0.0 <= self.posterior_final_share <= 1.0:
       raise ConfigError(
         f"posterior_final_share must be in [0, 1] (1 = no fall), got {self.posterior_final_share}"
