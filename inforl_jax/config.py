@@ -352,17 +352,17 @@ class Config:
         "posterior_nearest_goal_reach fades posterior_nearest_goal's softmax: use it with "
         "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
       )
-    for name, what, bound, note in (
+    # each entry: the field as its message names it (the field is the first word)
+    for label, what, bound, note in (
       ("velocity_average_s", "number of seconds", ">= 0", " (0 = none)"),
       ("posterior_input_noise", "number", ">= 0", " (0 = no noise)"),
       ("posterior_nearest_goal_reach", "length", ">= 0", " (m; 0 = off)"),
       ("posterior_nearest_goal_scale", "length", "> 0", " (m)"),
       ("posterior_nearest_goal_final_scale", "length", ">= 0", " (m; 0 = it stays)"),
-      ("posterior_weight", "number", ">= 0", ""),
+      ("posterior_weight (lambda)", "number", ">= 0", ""),
     ):
-      value = getattr(self, name)
+      value = getattr(self, label.split()[0])
       if not (math.isfinite(value) and (value > 0 if bound == "> 0" else value >= 0)):
-        label = "posterior_weight (lambda)" if name == "posterior_weight" else name
         raise ConfigError(f"{label} must be a finite {what} {bound}{note}, got {value}")
     if not 0.0 <= self.posterior_final_share <= 1.0:
       raise ConfigError(
