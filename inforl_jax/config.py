@@ -94,8 +94,12 @@ class Config:
   posterior_logprob_min: float = -10.0
   """Categorical codes: lower clip of log Q'(c|s,a) in r_post."""
   posterior_input_noise: float = 0.0
-  """Std of Gaussian noise on what Q' sees (training and scoring): codes whose inputs differ by
-  much less than this look alike to Q'. 0 = the paper's."""
+  """Std of Gaussian noise on what Q' sees (training, and scoring unless `posterior_score_noise`
+  is off): codes whose inputs differ by much less than this look alike to Q'. 0 = the paper's."""
+  posterior_score_noise: bool = True
+  """Whether r_post reads Q' on noisy inputs too. False: Q' is trained on noisy inputs and
+  scores the clean ones, so r_post is smooth in the state but carries no noise of its own,
+  which would drown the env reward's smaller signal."""
   posterior_obs_indices: tuple[int, ...] = ()
   """Observation entries Q' sees; empty = all (the paper's). E.g. the torso velocity (each
   locomotion env's `velocity_obs_indices`), so codes differ in where the robot goes."""

@@ -186,7 +186,10 @@ class Learner:
     self, post_params, obs_n: jax.Array, data: Transition, key: jax.Array | None = None
   ):
     """r_post `[...]` and Q' accuracy from the *current* posterior, gradients stopped."""
-    obs_q, act_q = self.posterior_inputs(key, obs_n, data.action)
+    if key is None:  # no noise, or `posterior_score_noise` off: Q' scores the clean inputs
+      obs_q, act_q = obs_n, data.action
+    else:
+      obs_q, act_q = self.posterior_inputs(key, obs_n, data.action)
     out = jax.lax.stop_gradient(self.networks.posterior_fn(post_params, obs_q, act_q))
     return self.prior.posterior_reward(out, data.code), self.prior.posterior_accuracy(
       out, data.code
@@ -272,7 +275,8 @@ class Learner:
     obs_n = normalize(stats, data.obs, c.normalize_observations)
     next_obs_n = normalize(stats, data.next_obs, c.normalize_observations)
     obs_q = self.posterior_obs(data.obs, obs_n, ts.iteration)
-    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_q, data, key_noise)
+    score_key = key_noise if c.posterior_score_noise else None
+    r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_q, data, score_key)
     weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
     rewards = (data.reward + weight * r_post) * c.reward_scaling
 

@@ -61,6 +61,12 @@ _NEAREST_GOAL = dict(
 large while the codes spread, then falling to a tenth, so that the env reward brings each code
 to its goal."""
 
+_NEAREST_GOAL_WIDE = dict(_NEAREST_GOAL, posterior_input_noise=0.3, posterior_score_noise=False)
+"""Three goals: noise 0.3, so that a code between two goals (its features 0.71 from either
+goal's, where two goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean features, so that
+r_post carries no noise that would drown the env reward, which alone holds the gripper at the
+goals' height (the features do not change with it)."""
+
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
   """The recipe batch with Brax's PPO settings for `env`, a budget, lambda and the posterior."""
@@ -79,7 +85,7 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_obs_indices=(22,), posterior_monotone=True,
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
-  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_177_600, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_638_400, 10.0, **_NEAREST_GOAL_WIDE),
   "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL),
 }
 # fmt: on
@@ -92,7 +98,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
   posterior_nearest_goal_final_scale=0.0, posterior_sharpen_start_steps=0,
   posterior_sharpen_steps=0,
-  posterior_input_noise=0.0,
+  posterior_input_noise=0.0, posterior_score_noise=True,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
@@ -112,7 +118,8 @@ DEVIATIONS: dict[str, str] = {
   "posterior_raw_obs": "Q' reads raw units (m/s, m), so the noise has a fixed size",
   "posterior_nearest_goal": "Q' reads only which goal the gripper is nearest (softly): codes can "
   "then differ only in the goal they reach, not in where they stop near one",
-  "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post",
+  "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post "
+  "(where scored without it, r_post has no noise of its own)",
   "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",
   "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
   "forward_ramp": "the env's forward reward rises linearly to 1 at the threshold speed (the "
@@ -122,6 +129,7 @@ DEVIATIONS: dict[str, str] = {
 }
 """Why a recipe departs from the paper, per Config field (README's paper-vs-recipe table)."""
 _ROW_OF = {
+  "posterior_score_noise": "posterior_input_noise",
   "posterior_ramp_steps": "posterior_delay_steps",
   "posterior_fall_start_steps": "posterior_final_share",
   "posterior_fall_steps": "posterior_final_share",
@@ -213,6 +221,9 @@ def recipe_table() -> str:
         f", sharpening to {final * 100:g} cm from {start:g}M over {length:g}M" if final else ""
       )
       return f"yes, {kind} over {scale * 100:g} cm{sharpen}{fade}"
+    if name == "posterior_input_noise":
+      clean = not recipe.get("posterior_score_noise", True)
+      return f"{value:g}, r_post scored without it" if clean else f"{value:g}"
     if name == "velocity_average_s":
       return f"{value:g} s"
     if isinstance(value, bool):

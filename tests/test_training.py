@@ -301,6 +301,24 @@ def test_posterior_input_noise_hides_the_code_from_the_posterior():
   assert m["reward_posterior"][-5:].mean() < 0.1
 
 
+def test_posterior_score_noise_off_scores_the_clean_inputs():
+  """`posterior_score_noise=False`: Q' is trained on noisy inputs but r_post reads the clean
+  ones, so the first iteration's r_post (before Q' has learnt anything from the noise) is the
+  noise-free run's, and the one scored with noise is not."""
+
+  def first_rewards(**kw):
+    cfg = toy_config(total_steps=64 * 4 * 8 * 2, **kw)
+    _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+    m = jax.device_get(m)
+    return m["reward_posterior"][0], m["posterior_accuracy_rollout"][0]
+
+  clean = first_rewards()
+  scored_clean = first_rewards(posterior_input_noise=0.5, posterior_score_noise=False)
+  scored_noisy = first_rewards(posterior_input_noise=0.5)
+  np.testing.assert_allclose(scored_clean, clean, rtol=1e-6)
+  assert abs(scored_noisy[0] - clean[0]) > 0.05
+
+
 def test_negative_posterior_input_noise_is_rejected():
   with pytest.raises(inforl_jax.ConfigError, match="posterior_input_noise"):
     toy_config(posterior_input_noise=-1.0).resolved()
