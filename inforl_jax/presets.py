@@ -63,9 +63,9 @@ to its goal."""
 
 _NEAREST_GOAL_WIDE = dict(_NEAREST_GOAL, posterior_input_noise=0.3, posterior_score_noise=False)
 """Three goals: noise 0.3, so that a code between two goals (its features 0.71 from either
-goal's, where two goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean features, so that
-r_post carries no noise that would drown the env reward, which alone holds the gripper at the
-goals' height (the features do not change with it)."""
+goal's, where two goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean
+features, so that r_post carries no noise that would drown the env reward, which alone holds
+the gripper at the goals' height (the features do not change with it)."""
 
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
