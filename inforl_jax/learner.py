@@ -164,9 +164,10 @@ class Learner:
 
   def posterior_inputs(self, key: jax.Array | None, obs_n: jax.Array, action: jax.Array):
     """Q'(s, a)'s inputs (`obs_n`: from `posterior_obs`), with `posterior_input_noise` added
-    when it is > 0 (`key` unused, and may be None, when it is 0)."""
+    when it is > 0 and `key` is given (None: the clean inputs, as r_post reads them with
+    `posterior_score_noise` off)."""
     sigma = self.config.posterior_input_noise
-    if sigma == 0:
+    if sigma == 0 or key is None:
       return obs_n, action
     key_obs, key_act = jax.random.split(key)
     # noise only where Q' looks: with `posterior_obs_indices` the other entries are dropped by
@@ -186,10 +187,7 @@ class Learner:
     self, post_params, obs_n: jax.Array, data: Transition, key: jax.Array | None = None
   ):
     """r_post `[...]` and Q' accuracy from the *current* posterior, gradients stopped."""
-    if key is None:  # no noise, or `posterior_score_noise` off: Q' scores the clean inputs
-      obs_q, act_q = obs_n, data.action
-    else:
-      obs_q, act_q = self.posterior_inputs(key, obs_n, data.action)
+    obs_q, act_q = self.posterior_inputs(key, obs_n, data.action)
     out = jax.lax.stop_gradient(self.networks.posterior_fn(post_params, obs_q, act_q))
     return self.prior.posterior_reward(out, data.code), self.prior.posterior_accuracy(
       out, data.code
