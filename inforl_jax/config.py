@@ -139,6 +139,11 @@ class Config:
   `posterior_nearest_goal_final_scale`."""
   posterior_sharpen_steps: int = 0
   """Env steps over which it shrinks to its final length."""
+  posterior_cell_novelty: bool = False
+  """Goal envs: r_post also pays -sum_k f_k log p_k - log N (at most log N), with f the
+  nearest-goal softmax of the state and p its mean over the iteration's batch (each goal cell's
+  share of the visits): the H(S) half of I(S; C), which Q' alone estimates only where the codes
+  have been, so that a goal no code takes pays more than one two codes share. Not the paper's."""
 
   # --- budget and batch -------------------------------------------------------------------
   total_steps: int = 50_000_000
@@ -348,6 +353,13 @@ class Config:
       raise ConfigError(
         "posterior_nearest_goal_softmax false changes posterior_nearest_goal's features: use it "
         "with --posterior-nearest-goal true"
+      )
+    if self.posterior_cell_novelty and not (
+      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
+    ):
+      raise ConfigError(
+        "posterior_cell_novelty counts visits to the nearest-goal softmax's cells: use it with "
+        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
       )
     if self.posterior_nearest_goal_reach != 0 and not (
       self.posterior_nearest_goal and self.posterior_nearest_goal_softmax

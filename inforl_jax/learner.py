@@ -10,6 +10,7 @@ and `make_learner(config)`, which builds env, prior and networks for a config.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import jax
@@ -275,6 +276,9 @@ class Learner:
     obs_q = self.posterior_obs(data.obs, obs_n, ts.iteration)
     score_key = key_noise if c.posterior_score_noise else None
     r_post, post_acc = self.posterior_reward(ts.posterior_params, obs_q, data, score_key)
+    novelty = cell_novelty(obs_q) if c.posterior_cell_novelty else None
+    if novelty is not None:
+      r_post = r_post + novelty
     weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
     rewards = (data.reward + weight * r_post) * c.reward_scaling
 
@@ -310,6 +314,7 @@ class Learner:
       "reward_posterior": jnp.mean(r_post),
       "posterior_weight": weight,
       "posterior_accuracy_rollout": jnp.mean(post_acc),
+      **({} if novelty is None else {"reward_cell_novelty": jnp.mean(novelty)}),
       "nan_resets": jnp.sum(data.nan),
       **{f"env/{k}": jnp.mean(v) for k, v in data.metrics.items()},
     }
@@ -332,6 +337,17 @@ class Learner:
       return self.iteration(ts, jax.random.fold_in(key, ts.iteration), hyper)
 
     return jax.lax.scan(body, ts, None, length=num_iterations)
+
+
+def cell_novelty(cells: jax.Array) -> jax.Array:
+  """-sum_k f_k log p_k - log N for the nearest-goal softmax `cells` `[..., N]` (f, each state's
+  share of each goal's cell), p its mean over every state of the batch: 0 where the N cells are
+  visited evenly, -log 2 in a cell visited twice as often, at most log N (p floored at 1/N^2),
+  so that a cell few states reach pays more than a crowded one. Returns `[...]`."""
+  n = cells.shape[-1]
+  visits = jnp.mean(cells.reshape(-1, n), axis=0)
+  surprise = -jnp.log(jnp.maximum(visits, 1.0 / n**2))
+  return jax.lax.stop_gradient(jnp.sum(cells * surprise, axis=-1) - math.log(n))
 
 
 def _progress(iteration: jax.Array, start: int, length: int) -> jax.Array:

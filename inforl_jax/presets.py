@@ -97,7 +97,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale,
   posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
   posterior_nearest_goal_final_scale=0.0, posterior_sharpen_start_steps=0,
-  posterior_sharpen_steps=0,
+  posterior_sharpen_steps=0, posterior_cell_novelty=False,
   posterior_input_noise=0.0, posterior_score_noise=True,
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
@@ -118,6 +118,8 @@ DEVIATIONS: dict[str, str] = {
   "posterior_raw_obs": "Q' reads raw units (m/s, m), so the noise has a fixed size",
   "posterior_nearest_goal": "Q' reads only which goal the gripper is nearest (softly): codes can "
   "then differ only in the goal they reach, not in where they stop near one",
+  "posterior_cell_novelty": "r_post also pays for goal cells the batch visits rarely (the H(S) "
+  "half of I(S; C)): a goal no code takes then pays more than one two codes share",
   "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post "
   "(where scored without it, r_post has no noise of its own)",
   "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",

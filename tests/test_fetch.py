@@ -390,3 +390,29 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
 def test_nearest_goal_posterior_needs_the_raw_obs_and_goals(kw, msg):
   with pytest.raises(inforl_jax.ConfigError, match=msg):
     inforl_jax.make_learner(inforl_jax.Config(**kw), data_parallel=False)
+
+
+def test_cell_novelty_pays_a_goal_no_code_takes_more_than_a_shared_one():
+  """`posterior_cell_novelty`: -sum_k f_k log p_k - log N with p the batch's visits to each
+  goal's cell: 0 in a cell visited 1/N of the time, -log 2 in one visited twice as often, log N
+  at most (a cell visited less than 1/N^2 of the time), 0 everywhere when visits are even."""
+  from inforl_jax.learner import cell_novelty
+
+  eye = np.eye(4, dtype=np.float32)
+  r = np.asarray(cell_novelty(jnp.asarray(eye[[0, 1, 3, 3]])))
+  np.testing.assert_allclose(r, [0.0, 0.0, -np.log(2), -np.log(2)], atol=1e-6)
+  crowded = np.asarray(cell_novelty(jnp.asarray(eye[[0] * 19 + [1]])))
+  np.testing.assert_allclose(crowded[-1], np.log(4), atol=1e-6)  # p = 1/20, floored at 1/16
+  assert crowded[-1] > crowded[0] + 1.0
+  even = cell_novelty(jnp.asarray(np.tile(eye, (3, 1)).reshape(3, 4, 4)))
+  assert even.shape == (3, 4)
+  np.testing.assert_allclose(even, 0.0, atol=1e-6)
+  soft = jnp.asarray([[0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.5, 0.5]])
+  np.testing.assert_allclose(cell_novelty(soft), 0.0, atol=1e-6)
+  cfg = inforl_jax.Config(
+    env=NAMES[4], posterior_nearest_goal=True, posterior_raw_obs=True, posterior_cell_novelty=True
+  )
+  cfg.resolved()
+  for bad in (dict(posterior_nearest_goal=False), dict(posterior_nearest_goal_softmax=False)):
+    with pytest.raises(inforl_jax.ConfigError, match="posterior_cell_novelty counts visits"):
+      dataclasses.replace(cfg, **bad).resolved()

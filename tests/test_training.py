@@ -243,6 +243,9 @@ def test_tiny_training_run_on_every_env(name):
   m = jax.device_get(m)
   for k in ("policy_loss", "value_loss", "posterior_loss", "reward_env", "reward_posterior"):
     assert np.all(np.isfinite(m[k])), k
+  assert ("reward_cell_novelty" in m) == bool(posterior.get("posterior_cell_novelty"))
+  if "reward_cell_novelty" in m:
+    assert np.all(np.isfinite(m["reward_cell_novelty"]))
   assert int(ts.iteration) == 2
   assert m["nan_resets"].sum() == 0
   assert m["episodes"].sum() >= 4 * 16 // 3 - 4  # every slot was truncated (or terminated)
