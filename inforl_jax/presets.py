@@ -67,6 +67,18 @@ goal's, where two goals' are 1.41 apart) is read worse than one on a goal; Q' sc
 features, so that r_post carries no noise that would drown the env reward, which alone holds
 the gripper at the goals' height (the features do not change with it)."""
 
+_NEAREST_GOAL_SPREAD = dict(
+  _NEAREST_GOAL_WIDE,
+  posterior_cell_novelty=True,
+  posterior_final_share=0.03,
+  posterior_fall_start_steps=256_000,
+  posterior_fall_steps=384_000,
+)
+"""Four goals: the three-goal posterior, plus a reward for goal cells the batch visits rarely
+(else two codes can stay in one cell, where a cell no code has visited pays Q''s chance), and
+lambda falling later (until the cells are even) and further, to 0.3: at lambda 1
+r_post's pull inside a cell keeps the codes off their goals, at 0 the codes come together."""
+
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
   """The recipe batch with Brax's PPO settings for `env`, a budget, lambda and the posterior."""
@@ -86,7 +98,7 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
   "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_638_400, 10.0, **_NEAREST_GOAL_WIDE),
-  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD),
 }
 # fmt: on
 
