@@ -1,5 +1,6 @@
 """Shared fixtures: MJX compiles slowly on CPU, so every env and its jitted reset/step is built
-once per session and reused by every test that asks for it."""
+once per test process (pytest-xdist runs one per core) and reused by every test there that asks
+for it."""
 
 import functools
 import os
