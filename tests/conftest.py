@@ -80,7 +80,7 @@ def _compiled(name: str):
 
 @pytest.fixture(scope="session")
 def compiled_env():
-  """`compiled_env(name) -> (env, jit_reset, jit_step)`, cached across the session."""
+  """`compiled_env(name) -> (env, jit_reset, jit_step)`, cached for the test process."""
   return _compiled
 
 
