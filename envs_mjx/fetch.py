@@ -239,6 +239,7 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
     scale: float = NEAREST_GOAL_SCALE,
     softmax: bool = True,
     reach: float = 0.0,
+    linear: bool = False,
   ) -> jax.Array:
     """How much nearer the grip is to each goal than to the others: softmax over goals of
     -|grip - goal|^2 / scale^2 (`scale` in m), from the raw observation `[..., obs_size]`, as
@@ -251,11 +252,20 @@ class FetchMultiGoalReach(ShapeObservationSize, PipelineEnv):
 
     `reach` > 0 (m): the softmax is mixed with the uniform 1/N by the closeness to the nearest
     goal, g = exp(-min |grip - goal|^2 / reach^2): one-hot at a goal, 1/N far from every goal,
-    so the features grow toward the goal of the cell and going far out reads as the start."""
+    so the features grow toward the goal of the cell and going far out reads as the start.
+
+    `linear`: the softmax of -|grip - goal| / scale (the distance, not its square). The gap
+    between two goals' logits is at most their distance apart (the triangle inequality), reached
+    at the goal itself, so a goal's feature is nowhere larger than at that goal, and lower above
+    or below it (with 3 or more goals, beyond it too); the squared distance's gap does not
+    change with the height and keeps growing out past the goal."""
     d2 = jnp.sum((obs[..., None, 0:3] - jnp.asarray(self._goals)) ** 2, axis=-1)
     if not softmax:
       return jnp.exp(-d2 / scale**2)
-    cell = jax.nn.softmax(-d2 / scale**2, axis=-1)
+    if linear:
+      cell = jax.nn.softmax(-jnp.sqrt(d2 + 1e-12) / scale, axis=-1)
+    else:
+      cell = jax.nn.softmax(-d2 / scale**2, axis=-1)
     if reach <= 0:
       return cell
     g = jnp.exp(-jnp.min(d2, axis=-1, keepdims=True) / reach**2)

@@ -128,6 +128,11 @@ class Config:
   """Length (m) over which `posterior_nearest_goal`'s softmax fades to 1/N away from the nearest
   goal (0: it does not), so that the features grow toward the goal of the cell and going far
   out reads as the start does."""
+  posterior_nearest_goal_linear: bool = False
+  """`posterior_nearest_goal`'s softmax over -distance / scale, not -distance^2 / scale^2: a
+  goal's feature is then nowhere larger than at that goal and lower above or below it, so that
+  r_post pays the reach, the height included; with the square it does not change with the
+  height and keeps growing out past the goal."""
   posterior_nearest_goal_final_scale: float = 0.0
   """Length (m) that `posterior_nearest_goal_scale` shrinks to, geometrically, from
   `posterior_sharpen_start_steps` over `posterior_sharpen_steps`; 0 = it stays. Soft while the
@@ -366,6 +371,13 @@ class Config:
     ):
       raise ConfigError(
         "posterior_nearest_goal_reach fades posterior_nearest_goal's softmax: use it with "
+        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
+      )
+    if self.posterior_nearest_goal_linear and not (
+      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
+    ):
+      raise ConfigError(
+        "posterior_nearest_goal_linear changes posterior_nearest_goal's softmax: use it with "
         "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
       )
     # each entry: the field as its message names it (the field is the first word)

@@ -159,7 +159,11 @@ class Learner:
         ratio = c.posterior_nearest_goal_final_scale / scale
         scale = scale * ratio ** _progress(iteration, *c.posterior_sharpen)
       return self.env.env.nearest_goal_features(
-        obs, scale, c.posterior_nearest_goal_softmax, c.posterior_nearest_goal_reach
+        obs,
+        scale,
+        c.posterior_nearest_goal_softmax,
+        c.posterior_nearest_goal_reach,
+        c.posterior_nearest_goal_linear,
       )
     return obs if c.posterior_raw_obs else obs_n
 

@@ -110,6 +110,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   posterior_raw_obs=False, posterior_nearest_goal=False,
   posterior_nearest_goal_scale=Config.posterior_nearest_goal_scale,
   posterior_nearest_goal_softmax=True, posterior_nearest_goal_reach=0.0,
+  posterior_nearest_goal_linear=False,
   posterior_nearest_goal_final_scale=0.0, posterior_sharpen_start_steps=0,
   posterior_sharpen_steps=0, posterior_cell_novelty=False,
   posterior_input_noise=0.0, posterior_score_noise=True,
@@ -152,6 +153,7 @@ _ROW_OF = {
   "posterior_nearest_goal_scale": "posterior_nearest_goal",
   "posterior_nearest_goal_softmax": "posterior_nearest_goal",
   "posterior_nearest_goal_reach": "posterior_nearest_goal",
+  "posterior_nearest_goal_linear": "posterior_nearest_goal",
   "posterior_nearest_goal_final_scale": "posterior_nearest_goal",
   "posterior_sharpen_start_steps": "posterior_nearest_goal",
   "posterior_sharpen_steps": "posterior_nearest_goal",
@@ -228,6 +230,8 @@ def recipe_table() -> str:
       kind = (
         "softmax" if recipe.get("posterior_nearest_goal_softmax", True) else "each goal's closeness"
       )
+      if recipe.get("posterior_nearest_goal_linear", False):
+        kind = "softmax of the distance"
       reach = recipe.get("posterior_nearest_goal_reach", 0.0)
       fade = f", fading over {reach * 100:g} cm from the goals" if reach else ""
       final = recipe.get("posterior_nearest_goal_final_scale", 0.0)

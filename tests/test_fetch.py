@@ -299,6 +299,27 @@ def test_nearest_goal_features_tell_only_the_goals_apart(n, compiled_env):
   np.testing.assert_allclose(r[n + 1], g * np.eye(n)[0] + (1 - g) / n, atol=2e-3)
   half = jnp.asarray(np.append((goals[0] + fetch.RESET_GRIP_POS) / 2, obs[0, 3:]), jnp.float32)
   assert env.nearest_goal_features(half, 0.02, reach=0.1)[0] > r[n + 1, 0] + 0.2
+  # The softmax of the distance (`Config.posterior_nearest_goal_linear`), over 5 cm: 1/N at the
+  # start, at a goal exactly the softmax of -|goal_k - goal_0| / 5 cm, and goal 0's feature
+  # lower halfway there and 12 cm below it (on the table) than at it; 15 cm beyond it, lower
+  # with 4 goals, and the same with 2 (on the line through both goals the gap stays 30 cm).
+  lin = np.asarray(env.nearest_goal_features(jnp.asarray(obs), 0.05, linear=True))
+  np.testing.assert_allclose(lin.sum(-1), 1.0, rtol=1e-6)
+  np.testing.assert_allclose(lin[n], 1.0 / n, atol=1e-4)
+  apart = np.linalg.norm(goals[:, None] - goals[None], axis=-1)
+  at_goal = np.exp(-apart / 0.05) / np.exp(-apart / 0.05).sum(-1, keepdims=True)
+  np.testing.assert_allclose(lin[:n], at_goal, rtol=1e-4, atol=1e-6)
+  below = jnp.asarray(np.append(goals[0] - [0.0, 0.0, 0.12], obs[0, 3:]), jnp.float32)
+  for x in (half, below):
+    assert env.nearest_goal_features(x, 0.05, linear=True)[0] < lin[0, 0] - 0.01
+  if n == 4:
+    assert lin[n + 1, 0] < lin[0, 0] - 0.01
+  else:
+    np.testing.assert_allclose(lin[n + 1, 0], lin[0, 0], rtol=1e-5)
+  # the squared distance's feature is the same on the table as at the goal
+  sq_below = env.nearest_goal_features(below, 0.05)[0]
+  sq_at = env.nearest_goal_features(jnp.asarray(obs[0]), 0.05)[0]
+  np.testing.assert_allclose(sq_below, sq_at, rtol=1e-5)
 
 
 def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
@@ -355,6 +376,17 @@ def test_posterior_nearest_goal_feeds_q_the_goal_features_with_their_noise():
       dataclasses.replace(cfg, posterior_nearest_goal_reach=0.1, **bad).resolved()
   with pytest.raises(inforl_jax.ConfigError, match="finite length >= 0"):
     dataclasses.replace(cfg, posterior_nearest_goal_reach=-0.1).resolved()
+  linear = inforl_jax.make_learner(
+    dataclasses.replace(cfg, posterior_nearest_goal_scale=0.05, posterior_nearest_goal_linear=True),
+    data_parallel=False,
+  )
+  np.testing.assert_array_equal(
+    linear.posterior_obs(between, between, 0),
+    env.nearest_goal_features(between, 0.05, linear=True),
+  )
+  for bad in (dict(posterior_nearest_goal_softmax=False), dict(posterior_nearest_goal=False)):
+    with pytest.raises(inforl_jax.ConfigError, match="posterior_nearest_goal_linear changes"):
+      dataclasses.replace(cfg, posterior_nearest_goal_linear=True, **bad).resolved()
   # the scale shrinks geometrically from 10 to 2 cm over iterations 2 to 6
   spi = cfg.steps_per_iteration
   fall = dict(posterior_sharpen_start_steps=2 * spi, posterior_sharpen_steps=4 * spi)
