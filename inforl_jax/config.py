@@ -359,27 +359,19 @@ class Config:
         "posterior_nearest_goal_softmax false changes posterior_nearest_goal's features: use it "
         "with --posterior-nearest-goal true"
       )
-    if self.posterior_cell_novelty and not (
-      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
+    # options that act on the nearest-goal softmax: each needs it on
+    for field, does in (
+      ("posterior_cell_novelty", "counts visits to the nearest-goal softmax's cells"),
+      ("posterior_nearest_goal_reach", "fades posterior_nearest_goal's softmax"),
+      ("posterior_nearest_goal_linear", "changes posterior_nearest_goal's softmax"),
     ):
-      raise ConfigError(
-        "posterior_cell_novelty counts visits to the nearest-goal softmax's cells: use it with "
-        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
-      )
-    if self.posterior_nearest_goal_reach != 0 and not (
-      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
-    ):
-      raise ConfigError(
-        "posterior_nearest_goal_reach fades posterior_nearest_goal's softmax: use it with "
-        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
-      )
-    if self.posterior_nearest_goal_linear and not (
-      self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
-    ):
-      raise ConfigError(
-        "posterior_nearest_goal_linear changes posterior_nearest_goal's softmax: use it with "
-        "--posterior-nearest-goal true and --posterior-nearest-goal-softmax true"
-      )
+      if getattr(self, field) and not (
+        self.posterior_nearest_goal and self.posterior_nearest_goal_softmax
+      ):
+        raise ConfigError(
+          f"{field} {does}: use it with --posterior-nearest-goal true and "
+          "--posterior-nearest-goal-softmax true"
+        )
     # each entry: the field as its message names it (the field is the first word)
     for label, what, bound, note in (
       ("velocity_average_s", "number of seconds", ">= 0", " (0 = none)"),

@@ -73,11 +73,16 @@ _NEAREST_GOAL_SPREAD = dict(
   posterior_final_share=0.03,
   posterior_fall_start_steps=256_000,
   posterior_fall_steps=384_000,
+  posterior_nearest_goal_linear=True,
+  posterior_nearest_goal_scale=0.05,
 )
 """Four goals: the three-goal posterior, plus a reward for goal cells the batch visits rarely
 (else two codes can stay in one cell, where a cell no code has visited pays Q''s chance), and
 lambda falling later (until the cells are even) and further, to 0.3: at lambda 1
-r_post's pull inside a cell keeps the codes off their goals, at 0 the codes come together."""
+r_post's pull inside a cell keeps the codes off their goals, at 0 the codes come together.
+The softmax is over the distance (over 5 cm), not its square, so that a goal's feature is
+largest at that goal and lower on the table under it: r_post then pays a code for its goal's
+height too, where the squared softmax is the same at every height."""
 
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:

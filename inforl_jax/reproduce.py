@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import shutil
 import sys
 import time
@@ -187,7 +188,10 @@ def main(argv=None) -> int:
   p.add_argument("--quiet", action="store_true")
   a = p.parse_args(argv)
   parallel.initialize_distributed()
-  command = "python -m inforl_jax.reproduce " + " ".join(argv if argv is not None else sys.argv[1:])
+  # quoted, so that the shipped command runs again as printed (e.g. `--readme ''`)
+  command = "python -m inforl_jax.reproduce " + shlex.join(
+    argv if argv is not None else sys.argv[1:]
+  )
   try:
     if a.resume:
       if a.num_envs is not None:

@@ -3,6 +3,7 @@ every point evaluated and scored, seed 0 shipped, and results/README.md written 
 
 import json
 import os
+import shlex
 
 import numpy as np
 import pytest
@@ -135,7 +136,8 @@ def test_reproduce_stopped_by_sigterm_resumes_evaluates_and_ships(tmp_path, sigt
   table = json.loads((results / "toy_point" / "seeds.json").read_text())
   assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 12800)]
   # shipped under the command that started it, which a user can run again
-  assert table["command"] == "python -m inforl_jax.reproduce toy_point " + " ".join(flags)
+  assert table["command"] == "python -m inforl_jax.reproduce toy_point " + shlex.join(flags)
+  assert shlex.split(table["command"])[4:] == flags
   # resumed again at its end (an evaluation cut off, say): no training session is added
   info = (tmp_path / "rep" / table["rows"][0]["run"] / "run_info.json").read_text()
   assert reproduce.main(["--resume", sweep]) == 0
@@ -159,9 +161,9 @@ def test_reproduce_resumed_to_a_longer_budget_trains_on_and_ships_under_both_com
   assert [(r["seed"], r["env_steps"]) for r in table["rows"]] == [(0, 25600)]
   assert table["command"] == (
     "python -m inforl_jax.reproduce toy_point "
-    + " ".join(flags)
+    + shlex.join(flags)
     + " && python -m inforl_jax.reproduce "
-    + " ".join(more)
+    + shlex.join(more)
   )
   ev = json.loads((results / "toy_point" / "eval" / "evaluation.json").read_text())
   assert ev["run"]["env_steps"] == 25600
