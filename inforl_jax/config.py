@@ -187,6 +187,9 @@ class Config:
   """Global gradient-norm clip for policy/value and for the posterior."""
   normalize_observations: bool = True
   """Running mean/std observation normalization (the code is not normalized)."""
+  policy_min_std: float = 1e-3
+  """Floor on the policy's raw-action std (Brax's 1e-3); a larger floor keeps exploring where
+  the policy's own std would shrink."""
 
   # --- networks ---------------------------------------------------------------------------
   policy_hidden: tuple[int, ...] = (256, 256)
@@ -424,7 +427,7 @@ class Config:
         f"{segments}) must be a multiple of num_envs ({self.num_envs}): use e.g. --num-envs "
         f"{fit}, or change --batch-size/--num-minibatches"
       )
-    for name in ("learning_rate", "posterior_learning_rate", "reward_scaling"):
+    for name in ("learning_rate", "posterior_learning_rate", "reward_scaling", "policy_min_std"):
       if not getattr(self, name) > 0:
         raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
     if not 0 < self.discounting <= 1 or not 0 <= self.gae_lambda <= 1:

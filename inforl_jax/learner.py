@@ -432,6 +432,7 @@ def make_learner(
     config.posterior_action,
     config.posterior_monotone,
     posterior_obs_size,
+    config.policy_min_std,
   )
   par = (
     parallel.make_parallel(config.num_devices, config.num_envs, config.batch_size)

@@ -104,6 +104,8 @@ class Networks:
   posterior_obs_size: int = 0
   """Size of the observation Q' is given, when it is not the policy's (features of it);
   0 = `obs_size`."""
+  min_std: float = _MIN_STD
+  """Floor on the raw-action std."""
 
   def _posterior_in(self, obs: jax.Array, action: jax.Array) -> jax.Array:
     if self.posterior_obs_indices:
@@ -122,7 +124,7 @@ class Networks:
     """`(loc, scale)` of the raw-action Gaussian `[..., action_size]` each."""
     out = self.policy.apply(params.policy, jnp.concatenate([obs, code_enc], -1))
     loc, scale = jnp.split(out, 2, axis=-1)
-    return loc, jax.nn.softplus(scale) + _MIN_STD
+    return loc, jax.nn.softplus(scale) + self.min_std
 
   def value_fn(self, params: NetworkParams, obs: jax.Array, code_enc: jax.Array) -> jax.Array:
     """V(s, c) `[...]`."""
@@ -147,6 +149,7 @@ def make_networks(
   posterior_action: bool = True,
   posterior_monotone: bool = False,
   posterior_obs_size: int = 0,
+  policy_min_std: float = _MIN_STD,
 ) -> Networks:
   posterior_net = MonotoneMLP if posterior_monotone else MLP
   return Networks(
@@ -158,6 +161,7 @@ def make_networks(
     action_size=action_size,
     posterior_obs_indices=tuple(posterior_obs_indices),
     posterior_action=posterior_action,
+    min_std=policy_min_std,
     posterior_obs_size=posterior_obs_size,
   )
 

@@ -397,6 +397,23 @@ def test_bfloat16_networks_train_with_float32_parameters():
   assert loc.dtype == scale.dtype == jnp.float32
 
 
+def test_policy_min_std_floors_the_action_std_and_is_checked():
+  """`policy_min_std` is the std's floor: the same parameters give std + (floor - 1e-3)."""
+  key = jax.random.PRNGKey(0)
+  base, floored = (
+    inforl_jax.make_learner(toy_config(policy_min_std=s)).networks for s in (1e-3, 0.3)
+  )
+  params, _ = base.init(key)
+  obs, code = jnp.ones((3, base.obs_size)), jnp.ones((3, base.code_size))
+  loc0, scale0 = base.policy_dist(params, obs, code)
+  loc1, scale1 = floored.policy_dist(params, obs, code)
+  np.testing.assert_array_equal(loc0, loc1)
+  np.testing.assert_allclose(scale1, scale0 + 0.299, rtol=1e-6)
+  assert np.all(np.asarray(scale1) >= 0.3)
+  with pytest.raises(inforl_jax.ConfigError, match="policy_min_std must be > 0"):
+    toy_config(policy_min_std=0.0).resolved()
+
+
 def test_unknown_network_dtype_is_rejected():
   with pytest.raises(inforl_jax.ConfigError, match="network_dtype"):
     toy_config(network_dtype="float16").resolved()
