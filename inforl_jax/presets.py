@@ -43,7 +43,8 @@ BRAX: dict[str, dict[str, Any]] = {
 """Brax's published PPO settings for the same robots (4096 envs for Ant), with the paper's
 posterior: the scale of the throughput benchmarks."""
 
-_PPO = ("discounting", "learning_rate", "entropy_cost", "reward_scaling", "episode_length")
+PPO_FIELDS = ("discounting", "learning_rate", "entropy_cost", "reward_scaling", "episode_length")
+"""The PPO settings a recipe takes from Brax's for its robot (`PPO_CHANGES` names any it changes)."""
 _VELOCITY = dict(
   posterior_action=False, center_posterior_reward=True, nonnegative_posterior_reward=True
 )
@@ -87,7 +88,7 @@ height too, where the squared softmax is the same at every height."""
 
 def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
   """The recipe batch with Brax's PPO settings for `env`, a budget, lambda and the posterior."""
-  ppo = {k: BRAX[env][k] for k in _PPO}
+  ppo = {k: BRAX[env][k] for k in PPO_FIELDS}
   return dict(_BATCH, **ppo, total_steps=steps, posterior_weight=weight, **posterior)
 
 
@@ -105,7 +106,8 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
   "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_638_400, 10.0, **_NEAREST_GOAL_WIDE),
-  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD)
+  | dict(learning_rate=1e-3),
 }
 # fmt: on
 
@@ -164,6 +166,12 @@ _ROW_OF = {
   "posterior_sharpen_steps": "posterior_nearest_goal",
 }
 """Fields of `PAPER_POSTERIOR` that share another field's row of the table (one schedule)."""
+
+PPO_CHANGES: dict[str, str] = {
+  "learning_rate": "a larger Adam step moves a code stopped short of its goal on to it within "
+  "the budget (at Brax's, one code of a seed can stay at a fixed point 7 cm off)",
+}
+"""Why a recipe changes one of Brax's PPO settings for its robot (`PPO_FIELDS`), per field."""
 
 
 def _check(env: str) -> None:
@@ -261,6 +269,13 @@ def recipe_table() -> str:
     cells = [cell(r, name) for _, r in columns]
     if any(c != "–" for c in cells):  # a switch no recipe turns on is not a departure
       lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {why} |")
+  for name in PPO_FIELDS:  # PPO's own settings are Brax's for the robot, except where a row says
+    cells = [
+      "–" if r[name] == BRAX[names[0]][name] else f"{r[name]:g} (Brax {BRAX[names[0]][name]:g})"
+      for names, r in columns
+    ]
+    if any(c != "–" for c in cells):
+      lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {PPO_CHANGES[name]} |")
   lines.append(
     "| λ | "
     + " | ".join(f"{r['posterior_weight']:g}" for _, r in columns)

@@ -43,6 +43,15 @@ def test_every_departure_is_named_in_the_recipe_table():
     assert (f"`{name}`" in rows) == any(used), name
 
 
+def test_every_change_to_brax_ppo_settings_is_named_in_the_recipe_table():
+  rows = {line.split("|")[1].strip(): line for line in presets.recipe_table().splitlines()[2:]}
+  for name in presets.PPO_FIELDS:
+    changed = [getattr(presets.config_for(e), name) != presets.BRAX[e][name] for e in PAPER_ENVS]
+    assert (f"`{name}`" in rows) == any(changed), name
+    if any(changed):
+      assert presets.PPO_CHANGES[name] in rows[f"`{name}`"]
+
+
 def test_bad_env_or_posterior_says_what_is_valid():
   with pytest.raises(ConfigError, match="valid names"):
     presets.preset("ant_directio")
