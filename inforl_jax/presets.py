@@ -86,10 +86,11 @@ largest at that goal and lower on the table under it: r_post then pays a code fo
 height too, where the squared softmax is the same at every height."""
 
 
-def _recipe(env: str, steps: int, weight: float, **posterior: Any) -> dict[str, Any]:
-  """The recipe batch with Brax's PPO settings for `env`, a budget, lambda and the posterior."""
+def _recipe(env: str, steps: int, weight: float, **fields: Any) -> dict[str, Any]:
+  """The recipe batch with Brax's PPO settings for `env`, a budget, lambda, then `fields` (the
+  posterior, and any PPO setting the recipe changes: `PPO_CHANGES` says why)."""
   ppo = {k: BRAX[env][k] for k in PPO_FIELDS}
-  return dict(_BATCH, **ppo, total_steps=steps, posterior_weight=weight, **posterior)
+  return {**_BATCH, **ppo, "total_steps": steps, "posterior_weight": weight, **fields}
 
 
 # fmt: off
@@ -106,8 +107,8 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
   "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_638_400, 10.0, **_NEAREST_GOAL_WIDE),
-  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD)
-  | dict(learning_rate=1e-3),
+  "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD,
+                               learning_rate=1e-3),
 }
 # fmt: on
 
