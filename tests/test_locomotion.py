@@ -164,6 +164,49 @@ def test_reset_is_random(compiled_env, name):
   assert not np.allclose(a.obs, b.obs)
 
 
+@functools.cache
+def _brax_ant_reset():
+  """Brax's own reset of the ant (`lift_only_reset=False`), jitted once."""
+  return jax.jit(envs_mjx.make("ant_direction", lift_only_reset=False).reset)
+
+
+def test_ant_reset_noise_only_lifts_the_torso(compiled_env):
+  env, jit_reset, _ = compiled_env("ant_direction")
+  init = np.array(env.sys.init_q)
+  lifted, brax = [], []
+  for i in range(16):
+    key = jax.random.PRNGKey(100 + i)
+    a, b = jit_reset(key), _brax_ant_reset()(key)
+    qa, qb = np.array(a.pipeline_state.q), np.array(b.pipeline_state.q)
+    # The same draws as Brax's reset, with the height's noise made |u|.
+    np.testing.assert_allclose(qa[2] - init[2], abs(qb[2] - init[2]), atol=1e-6)
+    np.testing.assert_allclose(np.delete(qa, 2), np.delete(qb, 2), atol=1e-6)
+    np.testing.assert_allclose(a.pipeline_state.qd, b.pipeline_state.qd, atol=1e-6)
+    assert _types(a) == _types(b)
+    lifted.append(qa[2] - init[2])
+    brax.append(qb[2] - init[2])
+  assert min(lifted) >= 0.0 and max(lifted) <= env._reset_noise_scale + 1e-6
+  assert min(brax) < -0.02  # the keys include starts Brax pushes into the floor
+
+
+def test_ant_lifted_starts_stand_where_brax_starts_end(compiled_env):
+  """Zero action for 15 steps (0.75 s) from 32 starts: some of Brax's starts, with the feet
+  pushed into the floor, leave the healthy height range; none of the lifted ones does."""
+  env, jit_reset, jit_step = compiled_env("ant_direction")
+  zero = jnp.zeros(env.action_size)
+
+  def ends_early(state) -> bool:
+    for _ in range(15):
+      state = jit_step(state, zero)
+      if float(state.done):
+        return True
+    return False
+
+  keys = [jax.random.PRNGKey(200 + i) for i in range(32)]
+  assert sum(ends_early(_brax_ant_reset()(k)) for k in keys) >= 1
+  assert sum(ends_early(jit_reset(k)) for k in keys) == 0
+
+
 @pytest.mark.parametrize("vx", [5.0, -5.0])
 def test_ant_direction_reward_in_env(compiled_env, vx):
   env, _, _ = compiled_env("ant_direction")
