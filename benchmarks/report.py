@@ -464,7 +464,9 @@ def readme_timings(results_dir: str) -> str:
       if not k.startswith("train_"):
         continue
       env = k[len("train_") :]
-      text = f"`python train.py --env {env}` {minutes[k]:.0f} min"
+      commit = steps[k].get("commit", "")[:7]
+      at = f" at commit {commit}" if commit else ""
+      text = f"`python train.py --env {env}` {minutes[k]:.0f} min{at}"
       ev_path = os.path.join(os.path.dirname(path), f"default_{env}", "eval", "evaluation.json")
       if os.path.exists(ev_path):
         with open(ev_path, encoding="utf-8") as f:

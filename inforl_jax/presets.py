@@ -63,9 +63,8 @@ large while the codes spread, then falling to a tenth, so that the env reward br
 to its goal."""
 
 _NEAREST_GOAL_WIDE = dict(_NEAREST_GOAL, posterior_input_noise=0.3, posterior_score_noise=False)
-"""Three goals: noise 0.3, so that a code between two goals (its features 0.71 from either
-goal's, where two goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean
-features, so that r_post carries no noise that would drown the env reward, which alone holds
+"""Noise 0.3, so that a code between two goals (its features 0.71 from either goal's, where two
+goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean features, so that r_post carries no noise that would drown the env reward, which alone holds
 the gripper at the goals' height (the features do not change with it)."""
 
 _NEAREST_GOAL_SPREAD = dict(
@@ -77,7 +76,7 @@ _NEAREST_GOAL_SPREAD = dict(
   posterior_nearest_goal_linear=True,
   posterior_nearest_goal_scale=0.05,
 )
-"""Four goals: the three-goal posterior, plus a reward for goal cells the batch visits rarely
+"""Three and four goals: the wide posterior, plus a reward for goal cells the batch visits rarely
 (else two codes can stay in one cell, where a cell no code has visited pays Q''s chance), and
 lambda falling later (until the cells are even) and further, to 0.3: at lambda 1
 r_post's pull inside a cell keeps the codes off their goals, at 0 the codes come together.
@@ -106,7 +105,8 @@ RECIPES: dict[str, dict[str, Any]] = {
                             posterior_obs_indices=(22,), posterior_monotone=True,
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
-  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_638_400, 10.0, **_NEAREST_GOAL_WIDE),
+  "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD,
+                               learning_rate=1e-3),
   "fetch_reach_4goal": _recipe("fetch_reach_4goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD,
                                learning_rate=1e-3),
 }
