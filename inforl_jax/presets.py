@@ -44,7 +44,8 @@ BRAX: dict[str, dict[str, Any]] = {
 posterior: the scale of the throughput benchmarks."""
 
 PPO_FIELDS = ("discounting", "learning_rate", "entropy_cost", "reward_scaling", "episode_length")
-"""The PPO settings a recipe takes from Brax's for its robot (`PPO_CHANGES` names any it changes)."""
+"""The PPO settings a recipe takes from Brax's for its robot (`PPO_CHANGES` names any it
+changes)."""
 _VELOCITY = dict(
   posterior_action=False, center_posterior_reward=True, nonnegative_posterior_reward=True
 )
@@ -64,8 +65,9 @@ to its goal."""
 
 _NEAREST_GOAL_WIDE = dict(_NEAREST_GOAL, posterior_input_noise=0.3, posterior_score_noise=False)
 """Noise 0.3, so that a code between two goals (its features 0.71 from either goal's, where two
-goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean features, so that r_post carries no noise that would drown the env reward, which alone holds
-the gripper at the goals' height (the features do not change with it)."""
+goals' are 1.41 apart) is read worse than one on a goal; Q' scores the clean features, so that
+r_post carries no noise that would drown the env reward, which alone holds the gripper at the
+goals' height (the features do not change with it)."""
 
 _NEAREST_GOAL_SPREAD = dict(
   _NEAREST_GOAL_WIDE,
