@@ -169,6 +169,10 @@ class Config:
   """Adam step size for policy and value."""
   posterior_learning_rate: float = 3e-4
   """Adam step size for the posterior Q' (its own optimizer)."""
+  anneal_learning_rate: bool = False
+  """Policy and value step falls linearly over the run, to learning_rate / num_iterations at
+  the last iteration (CleanRL's anneal_lr), so the last updates, the ones evaluated, are small;
+  the posterior's step stays."""
   discounting: float = 0.97
   """Discount gamma."""
   gae_lambda: float = 0.95

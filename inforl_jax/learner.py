@@ -285,6 +285,9 @@ class Learner:
       r_post = r_post + novelty
     weight = hyper.posterior_weight * self.posterior_scale(ts.iteration)
     rewards = (data.reward + weight * r_post) * c.reward_scaling
+    if c.anneal_learning_rate:
+      frac = 1.0 - ts.iteration.astype(jnp.float32) / c.num_iterations
+      hyper = hyper.replace(learning_rate=hyper.learning_rate * frac)
 
     def segments(x):  # [U, T, B, ...] -> [B * U, T, ...]
       # Env-major, so that each device's block of segments comes from its own envs.
@@ -317,6 +320,7 @@ class Learner:
       "reward_env": jnp.mean(data.reward),
       "reward_posterior": jnp.mean(r_post),
       "posterior_weight": weight,
+      **({"learning_rate": hyper.learning_rate} if c.anneal_learning_rate else {}),
       "posterior_accuracy_rollout": jnp.mean(post_acc),
       **({} if novelty is None else {"reward_cell_novelty": jnp.mean(novelty)}),
       "nan_resets": jnp.sum(data.nan),

@@ -266,6 +266,31 @@ def test_chunk_output_state_has_init_types_so_the_host_loop_compiles_once():
     assert run._cache_size() == 1
 
 
+def test_annealed_learning_rate_is_the_step_scaled_by_the_iterations_left():
+  """With `anneal_learning_rate` iteration k updates as a constant-rate run would at
+  learning_rate * (1 - k / N): the same parameters from the same state, batch and keys."""
+  cfg = toy_config(anneal_learning_rate=True)
+  n = cfg.num_iterations
+  annealed, plain = (
+    inforl_jax.make_learner(cfg),
+    inforl_jax.make_learner(cfg.replace(anneal_learning_rate=False)),
+  )
+  hyper = inforl_jax.Hyper.from_config(cfg)
+  ts = jax.jit(annealed.init)(jax.random.PRNGKey(0)).replace(iteration=jnp.asarray(2, jnp.int32))
+  key_roll, keys = annealed.iteration_keys(jax.random.PRNGKey(1))
+  env_state, data = jax.jit(annealed.rollout)(ts, key_roll)
+  out, m = jax.jit(annealed.learn)(ts, env_state, data, keys, hyper)
+  scaled = hyper.replace(learning_rate=hyper.learning_rate * (1.0 - 2 / n))
+  ref, _ = jax.jit(plain.learn)(ts, env_state, data, keys, scaled)
+  unscaled, _ = jax.jit(plain.learn)(ts, env_state, data, keys, hyper)
+  assert np.allclose(float(m["learning_rate"]), cfg.learning_rate * (1.0 - 2 / n))
+  assert jax.tree.all(
+    jax.tree.map(lambda a, b: np.allclose(a, b, atol=1e-7), out.params, ref.params)
+  )
+  assert not _leaves_equal(out.params, unscaled.params)
+  assert _leaves_equal(out.posterior_params, unscaled.posterior_params)  # Q''s step stays
+
+
 def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, sigterm_at_row):
   """`timeout` or a cluster preemption sends SIGTERM: the run finishes its chunk, checkpoints,
   records that it stopped early, and `--resume` then completes it."""
