@@ -105,6 +105,10 @@ class Config:
   locomotion env's `velocity_obs_indices`), so codes differ in where the robot goes."""
   posterior_action: bool = True
   """Whether Q' sees the action, as the paper's Q'(s, a) does."""
+  posterior_periodic: bool = False
+  """Continuous codes: Q' predicts each code's point on a circle (cos 2 pi c, sin 2 pi c), so
+  that codes 0 and 1 are one and no code sits at the seam of a line, where Q' cannot tell it
+  from the codes at the other end (a heading is periodic). Not the paper's."""
   posterior_monotone: bool = False
   """Continuous codes: Q' non-decreasing in every input (positive weights, tanh), so that a
   larger code must mean more of what Q' sees (a faster walker). Not the paper's."""
@@ -337,6 +341,11 @@ class Config:
       raise ConfigError(
         "nonnegative_posterior_reward needs a continuous code and "
         "--center-posterior-reward true (uncentered, r_post <= 0 would be all 0)"
+      )
+    if self.posterior_periodic and (self.latent != "continuous" or self.posterior_monotone):
+      raise ConfigError(
+        "posterior_periodic needs a continuous code and a Q' that is not monotone (it predicts "
+        "points on a circle)"
       )
     if self.posterior_monotone and self.latent != "continuous":
       raise ConfigError(

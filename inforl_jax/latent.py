@@ -26,6 +26,10 @@ class LatentPrior:
   """Continuous: add dim/12 to the reward, so that predicting the prior mean scores 0."""
   nonnegative: bool = False
   """Continuous, centered: the reward is clipped below at 0."""
+  periodic: bool = False
+  """Continuous: Q' predicts each entry's point (cos 2 pi c, sin 2 pi c) on the unit circle, not
+  c, so that codes 0 and 1 are one; its error counts 1/12 as much, so that r_post has the
+  line's scale (1/12 a dim for an exact Q', 0 for one that predicts the circle's centre)."""
 
   @property
   def size(self) -> int:
@@ -33,8 +37,23 @@ class LatentPrior:
     Q''s output (a prediction of c, or K logits)."""
     return self.dim
 
+  @property
+  def posterior_size(self) -> int:
+    """Length of Q''s output: `size`, or two entries a dim on the circle (`periodic`)."""
+    return 2 * self.dim if self.periodic else self.size
+
+  def posterior_target(self, code: jax.Array) -> jax.Array:
+    """What Q' regresses on for a continuous code `[..., size]`: the code, or its points on
+    the circle `[..., 2 * dim]` (`periodic`)."""
+    if not self.periodic:
+      return code
+    angle = 2.0 * math.pi * code
+    return jnp.concatenate([jnp.cos(angle), jnp.sin(angle)], axis=-1)
+
   def _sq_error(self, out: jax.Array, code: jax.Array) -> jax.Array:
-    return jnp.sum(jnp.square(out - code), axis=-1)
+    """Q''s squared error in the line's units (a periodic code's counts 1/12: see `periodic`)."""
+    err = jnp.sum(jnp.square(out - self.posterior_target(code)), axis=-1)
+    return err / 12.0 if self.periodic else err
 
   def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jax.Array:
     """Draws codes of shape `[*shape, size]`."""
@@ -61,8 +80,8 @@ class LatentPrior:
     """r_post `[...]`, higher when Q' recovers the code.
 
     Continuous: -||Q'(s,a) - c||^2 (0 when exact; -dim/12 on average for a posterior that
-    always predicts the prior mean), plus dim/12 when `centered`, then clipped below at 0 when
-    `nonnegative`.
+    always predicts the prior mean; `periodic`: the same, with the circle's points and centre),
+    plus dim/12 when `centered`, then clipped below at 0 when `nonnegative`.
     Categorical: log Q'(c|s,a) + log K, i.e. the variational mutual-information term with the
     code entropy added, so a uniform (chance) posterior gives 0, a perfect one log K, and a
     confident wrong one at least `logprob_min + log K`.
@@ -80,6 +99,10 @@ class LatentPrior:
     """Per-sample quality for logging `[...]`: 1 if the argmax is right (categorical); for
     continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact)."""
     if self.kind == "continuous":
+      if self.periodic:  # the decoded code's distance around the circle, at most 1/2
+        dec = jnp.arctan2(out[..., self.dim :], out[..., : self.dim]) / (2.0 * math.pi)
+        d = jnp.abs(jnp.mod(dec - code + 0.5, 1.0) - 0.5)
+        return jnp.clip(1.0 - 2.0 * jnp.sqrt(jnp.mean(jnp.square(d), axis=-1)), 0.0, 1.0)
       err = jnp.sqrt(jnp.sum(jnp.square(out - code), axis=-1) / self.dim)
       return jnp.clip(1.0 - err, 0.0, 1.0)
     return (jnp.argmax(out, -1) == jnp.argmax(code, -1)).astype(jnp.float32)
@@ -94,10 +117,19 @@ class LatentPrior:
 
 
 def make_prior(
-  kind: str, dim: int, logprob_min: float = -10.0, centered: bool = False, nonnegative: bool = False
+  kind: str,
+  dim: int,
+  logprob_min: float = -10.0,
+  centered: bool = False,
+  nonnegative: bool = False,
+  periodic: bool = False,
 ) -> LatentPrior:
   if kind not in ("continuous", "categorical"):
     raise ValueError(f"unknown latent type {kind!r}; use continuous or categorical")
   if nonnegative and not (centered and kind == "continuous"):
     raise ValueError("a nonnegative posterior reward needs a centered continuous code")
-  return LatentPrior(kind, dim, logprob_min, centered=centered, nonnegative=nonnegative)
+  if periodic and kind != "continuous":
+    raise ValueError("a periodic code needs a continuous code")
+  return LatentPrior(
+    kind, dim, logprob_min, centered=centered, nonnegative=nonnegative, periodic=periodic
+  )

@@ -405,6 +405,7 @@ def make_learner(
     config.posterior_logprob_min,
     centered=config.center_posterior_reward,
     nonnegative=config.nonnegative_posterior_reward,
+    periodic=config.posterior_periodic,
   )
   tenv = TrainingEnv(env, prior, config.episode_length, full_restart=full_restart)
   outside = [i for i in config.posterior_obs_indices if i >= tenv.obs_size]
@@ -427,7 +428,7 @@ def make_learner(
     tenv.obs_size,
     tenv.action_size,
     prior.size,
-    prior.size,
+    prior.posterior_size,
     config.policy_hidden,
     config.value_hidden,
     config.posterior_hidden,

@@ -73,6 +73,37 @@ def test_nonnegative_posterior_reward_clips_only_below_zero():
     make_prior("categorical", 3, centered=True, nonnegative=True)
 
 
+def test_periodic_code_is_one_at_zero_and_one_with_the_line_scale():
+  """Q' of a periodic code predicts its point on the circle: codes 0 and 1 (and 0.05 and 0.95)
+  are as close as on the circle; centred, exact scores dim/12 and the circle's centre 0."""
+  p = make_prior("continuous", 1, centered=True, nonnegative=True, periodic=True)
+  assert p.posterior_size == 2 and p.size == 1
+  code = jnp.array([[0.0], [0.25], [0.95]])
+  exact = p.posterior_target(code)
+  np.testing.assert_allclose(
+    exact, [[1, 0], [0, 1], [math.cos(1.9 * math.pi), math.sin(1.9 * math.pi)]], atol=1e-6
+  )
+  np.testing.assert_allclose(p.posterior_reward(exact, code), 1 / 12, rtol=1e-5)
+  np.testing.assert_allclose(p.posterior_accuracy(exact, code), 1.0, atol=1e-5)
+  np.testing.assert_allclose(p.posterior_reward(jnp.zeros((3, 2)), code), 0.0, atol=1e-7)
+  # Q' reading 0.05 for a code of 0.95 is 0.1 off around the circle, not 0.9 along the line
+  near = p.posterior_target(jnp.array([[0.05]]))
+  far = p.posterior_target(jnp.array([[0.5]]))
+  c = jnp.array([[0.95]])
+  assert float(p.posterior_reward(near, c)[0]) > 0.05 and float(p.posterior_reward(far, c)[0]) == 0
+  np.testing.assert_allclose(p.posterior_accuracy(near, c), 0.8, rtol=1e-4)
+  np.testing.assert_allclose(p.posterior_accuracy(far, c), 0.1, rtol=1e-4)
+  # a small error counts as on the line: 1/12 - (2 pi e)^2 / 12 for an angle error e
+  e = 1e-2
+  off = p.posterior_target(jnp.array([[0.25 + e]]))
+  np.testing.assert_allclose(
+    p.posterior_reward(off, jnp.array([[0.25]])), 1 / 12 - (2 * math.pi * e) ** 2 / 12, rtol=1e-3
+  )
+  np.testing.assert_allclose(p.posterior_loss(exact, code), 0.0, atol=1e-7)
+  with pytest.raises(ValueError, match="periodic"):
+    make_prior("categorical", 3, periodic=True)
+
+
 @pytest.mark.parametrize("k", [2, 3, 4])
 def test_categorical_posterior_reward_chance_zero_perfect_logk(k):
   p = make_prior("categorical", k, logprob_min=-10.0)
