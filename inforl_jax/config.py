@@ -106,8 +106,8 @@ class Config:
   posterior_action: bool = True
   """Whether Q' sees the action, as the paper's Q'(s, a) does."""
   posterior_periodic: bool = False
-  """Continuous codes: Q' predicts each code's point on a circle (cos 2 pi c, sin 2 pi c), so
-  that codes 0 and 1 are one and no code sits at the seam of a line, where Q' cannot tell it
+  """Continuous codes: the networks read, and Q' predicts, each code's point on a circle
+  (cos 2 pi c, sin 2 pi c), so that codes 0 and 1 are one and no code sits at the seam of a line, where Q' cannot tell it
   from the codes at the other end (a heading is periodic). Not the paper's."""
   posterior_monotone: bool = False
   """Continuous codes: Q' non-decreasing in every input (positive weights, tanh), so that a

@@ -27,15 +27,21 @@ class LatentPrior:
   nonnegative: bool = False
   """Continuous, centered: the reward is clipped below at 0."""
   periodic: bool = False
-  """Continuous: Q' predicts each entry's point (cos 2 pi c, sin 2 pi c) on the unit circle, not
-  c, so that codes 0 and 1 are one; its error counts 1/12 as much, so that r_post has the
-  line's scale (1/12 a dim for an exact Q', 0 for one that predicts the circle's centre)."""
+  """Continuous: the networks read, and Q' predicts, each entry's point (cos 2 pi c, sin 2 pi c)
+  on the unit circle, not c, so that codes 0 and 1 are one; Q''s error counts 1/12 as much, so
+  that r_post has the line's scale (1/12 a dim for an exact Q', 0 for one that predicts the
+  circle's centre)."""
 
   @property
   def size(self) -> int:
     """Length of a stored code vector, of the code as the networks read it (`encode`), and of
     Q''s output (a prediction of c, or K logits)."""
     return self.dim
+
+  @property
+  def encoded_size(self) -> int:
+    """Length of the code as the policy and value read it (`encode`)."""
+    return 2 * self.dim if self.periodic else self.size
 
   @property
   def posterior_size(self) -> int:
@@ -63,8 +69,12 @@ class LatentPrior:
     return jax.nn.one_hot(idx, self.dim)
 
   def encode(self, code: jax.Array) -> jax.Array:
-    """Network input for a code `[..., size]`: continuous codes are centred to [-1, 1] so the
-    code has the same scale as normalized observations; one-hot codes are used as they are."""
+    """Network input for a code `[..., size]` -> `[..., encoded_size]`: continuous codes are
+    centred to [-1, 1] so the code has the same scale as normalized observations; periodic ones
+    are their points on the circle, so that the policy's first, smooth dependence on the code
+    already goes round a circle that Q' can read; one-hot codes are used as they are."""
+    if self.periodic:
+      return self.posterior_target(code)
     if self.kind == "continuous":
       return 2.0 * code - 1.0
     return code

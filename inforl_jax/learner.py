@@ -427,7 +427,7 @@ def make_learner(
   networks = nets.make_networks(
     tenv.obs_size,
     tenv.action_size,
-    prior.size,
+    prior.encoded_size,
     prior.posterior_size,
     config.policy_hidden,
     config.value_hidden,

@@ -77,7 +77,8 @@ def test_periodic_code_is_one_at_zero_and_one_with_the_line_scale():
   """Q' of a periodic code predicts its point on the circle: codes 0 and 1 (and 0.05 and 0.95)
   are as close as on the circle; centred, exact scores dim/12 and the circle's centre 0."""
   p = make_prior("continuous", 1, centered=True, nonnegative=True, periodic=True)
-  assert p.posterior_size == 2 and p.size == 1
+  assert p.posterior_size == p.encoded_size == 2 and p.size == 1
+  np.testing.assert_allclose(p.encode(jnp.array([[0.0], [1.0]])), [[1, 0], [1, 0]], atol=1e-6)
   code = jnp.array([[0.0], [0.25], [0.95]])
   exact = p.posterior_target(code)
   np.testing.assert_allclose(

@@ -291,6 +291,25 @@ def test_annealed_learning_rate_is_the_step_scaled_by_the_iterations_left():
   assert _leaves_equal(out.posterior_params, unscaled.posterior_params)  # Q''s step stays
 
 
+def test_periodic_code_trains_with_its_circle_in_and_out():
+  """`posterior_periodic`: the policy and value read the code's point on the circle (two
+  inputs), Q' predicts it (two outputs); a short run trains with finite losses. A monotone Q'
+  cannot predict a circle: refused."""
+  cfg = toy_config(posterior_periodic=True)
+  learner = inforl_jax.make_learner(cfg)
+  assert learner.networks.code_size == 2
+  params, post = learner.networks.init(jax.random.PRNGKey(0))
+  out = learner.networks.posterior_fn(
+    post, jnp.zeros((5, learner.networks.obs_size)), jnp.zeros((5, learner.networks.action_size))
+  )
+  assert out.shape == (5, 2)
+  _, m = jax.jit(inforl_jax.make_train(cfg))(jax.random.PRNGKey(0))
+  assert np.all(np.isfinite(jax.device_get(m["posterior_loss"])))
+  assert np.all(np.isfinite(jax.device_get(m["policy_loss"])))
+  with pytest.raises(inforl_jax.ConfigError, match="posterior_periodic"):
+    toy_config(posterior_periodic=True, posterior_monotone=True).resolved()
+
+
 def test_sigterm_stops_after_the_chunk_with_a_checkpoint_and_resumes(tmp_path, sigterm_at_row):
   """`timeout` or a cluster preemption sends SIGTERM: the run finishes its chunk, checkpoints,
   records that it stopped early, and `--resume` then completes it."""
