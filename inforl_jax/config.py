@@ -107,8 +107,9 @@ class Config:
   """Whether Q' sees the action, as the paper's Q'(s, a) does."""
   posterior_periodic: bool = False
   """Continuous codes: the networks read, and Q' predicts, each code's point on a circle
-  (cos 2 pi c, sin 2 pi c), so that codes 0 and 1 are one and no code sits at the seam of a line, where Q' cannot tell it
-  from the codes at the other end (a heading is periodic). Not the paper's."""
+  (cos 2 pi c, sin 2 pi c), so that codes 0 and 1 are one and no code sits at the seam of a
+  line, where Q' cannot tell it from the codes at the other end (a heading is periodic). Not
+  the paper's."""
   posterior_monotone: bool = False
   """Continuous codes: Q' non-decreasing in every input (positive weights, tanh), so that a
   larger code must mean more of what Q' sees (a faster walker). Not the paper's."""

@@ -45,8 +45,9 @@ class LatentPrior:
 
   @property
   def posterior_size(self) -> int:
-    """Length of Q''s output: `size`, or two entries a dim on the circle (`periodic`)."""
-    return 2 * self.dim if self.periodic else self.size
+    """Length of Q''s output (a prediction of `posterior_target`, or K logits): always the
+    encoded code's, two entries a dim on the circle when `periodic`."""
+    return self.encoded_size
 
   def posterior_target(self, code: jax.Array) -> jax.Array:
     """What Q' regresses on for a continuous code `[..., size]`: the code, or its points on
@@ -107,7 +108,8 @@ class LatentPrior:
 
   def posterior_accuracy(self, out: jax.Array, code: jax.Array) -> jax.Array:
     """Per-sample quality for logging `[...]`: 1 if the argmax is right (categorical); for
-    continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact)."""
+    continuous codes 1 - ||error|| / sqrt(dim) clipped at 0 (1 = exact); for periodic ones
+    1 - 2 * the RMS distance around the circle of the decoded code (0 = opposite)."""
     if self.kind == "continuous":
       if self.periodic:  # the decoded code's distance around the circle, at most 1/2
         dec = jnp.arctan2(out[..., self.dim :], out[..., : self.dim]) / (2.0 * math.pi)

@@ -298,7 +298,7 @@ def test_periodic_code_trains_with_its_circle_in_and_out():
   cfg = toy_config(posterior_periodic=True)
   learner = inforl_jax.make_learner(cfg)
   assert learner.networks.code_size == 2
-  params, post = learner.networks.init(jax.random.PRNGKey(0))
+  _, post = learner.networks.init(jax.random.PRNGKey(0))
   out = learner.networks.posterior_fn(
     post, jnp.zeros((5, learner.networks.obs_size)), jnp.zeros((5, learner.networks.action_size))
   )
