@@ -37,13 +37,21 @@ BRAX: dict[str, dict[str, Any]] = {
   env: dict(
     zip(_BRAX_FIELDS, _BRAX_ROWS["fetch" if env.startswith("fetch") else env], strict=True),
     learning_rate=3e-4,
+    anneal_learning_rate=False,
   )
   for env in envs_mjx.names()
 }
 """Brax's published PPO settings for the same robots (4096 envs for Ant), with the paper's
 posterior: the scale of the throughput benchmarks."""
 
-PPO_FIELDS = ("discounting", "learning_rate", "entropy_cost", "reward_scaling", "episode_length")
+PPO_FIELDS = (
+  "discounting",
+  "learning_rate",
+  "anneal_learning_rate",
+  "entropy_cost",
+  "reward_scaling",
+  "episode_length",
+)
 """The PPO settings a recipe takes from Brax's for its robot (`PPO_CHANGES` names any it
 changes)."""
 _VELOCITY = dict(
@@ -98,11 +106,12 @@ def _recipe(env: str, steps: int, weight: float, **fields: Any) -> dict[str, Any
 RECIPES: dict[str, dict[str, Any]] = {
   "ant_direction": _recipe("ant_direction", 22_528_000, 60.0, **_VELOCITY,
                            posterior_obs_indices=(13, 14), posterior_raw_obs=True,
-                           posterior_input_noise=1.0),
+                           posterior_input_noise=1.0, posterior_periodic=True),
   "walker2d_speed": _recipe("walker2d_speed", 24_576_000, 60.0, **_VELOCITY,
                             posterior_obs_indices=(8,), posterior_monotone=True,
                             forward_ramp=True, posterior_delay_steps=10_240_000,
-                            posterior_ramp_steps=2_048_000),
+                            posterior_ramp_steps=2_048_000, learning_rate=1e-3,
+                            anneal_learning_rate=True),
   "humanoid_speed": _recipe("humanoid_speed", 24_576_000, 30.0, **_VELOCITY,
                             posterior_obs_indices=(22,), posterior_monotone=True,
                             posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
@@ -127,7 +136,7 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
-  forward_ramp=False, velocity_average_s=0.0)
+  forward_ramp=False, velocity_average_s=0.0, posterior_periodic=False)
 # fmt: on
 """The paper's Q'(s, a) on the whole observation and the action, and its reward (the env's
 too), from the first step."""
@@ -151,6 +160,8 @@ DEVIATIONS: dict[str, str] = {
   "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
   "forward_ramp": "the env's forward reward rises linearly to 1 at the threshold speed (the "
   "paper's: a step), so that PPO is paid for its first slow steps and learns to walk",
+  "posterior_periodic": "the code is an angle: the networks read, and Q' predicts, its point on "
+  "the circle, so that codes 0 and 1 are one heading and the headings can close the circle",
   "velocity_average_s": "Q' reads the forward velocity averaged over about this long (an added "
   "observation entry): the speed of a gait, where one step's velocity swings with the stride",
 }
@@ -172,7 +183,10 @@ _ROW_OF = {
 
 PPO_CHANGES: dict[str, str] = {
   "learning_rate": "a larger Adam step moves a code stopped short of its goal on to it within "
-  "the budget (at Brax's, one code of a seed can stay at a fixed point 7 cm off)",
+  "the budget (at Brax's, one code of a seed can stay at a fixed point 7 cm off); with the "
+  "annealing, 2 of 3 walker seeds meet every target, 1 of 3 at Brax's step",
+  "anneal_learning_rate": "the step falls linearly to 0 over the run (CleanRL's anneal_lr): at a "
+  "constant 1e-3 one walker seed's last update broke its gait",
 }
 """Why a recipe changes one of Brax's PPO settings for its robot (`PPO_FIELDS`), per field."""
 
@@ -216,6 +230,12 @@ def deviations(config: Config) -> dict[str, str]:
       key = _ROW_OF.get(name, name)
       out[key] = DEVIATIONS[key]
   return out
+
+
+def _ppo_cell(value: Any, brax: Any) -> str:
+  if isinstance(value, bool):
+    return f"{'yes' if value else 'no'} (Brax {'yes' if brax else 'no'})"
+  return f"{value:g} (Brax {brax:g})"
 
 
 def recipe_table() -> str:
@@ -274,7 +294,7 @@ def recipe_table() -> str:
       lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {why} |")
   for name in PPO_FIELDS:  # PPO's own settings are Brax's for the robot, except where a row says
     cells = [
-      "–" if r[name] == BRAX[names[0]][name] else f"{r[name]:g} (Brax {BRAX[names[0]][name]:g})"
+      "–" if r[name] == BRAX[names[0]][name] else _ppo_cell(r[name], BRAX[names[0]][name])
       for names, r in columns
     ]
     if any(c != "–" for c in cells):
