@@ -185,8 +185,9 @@ PPO_CHANGES: dict[str, str] = {
   "learning_rate": "a larger Adam step moves a code stopped short of its goal on to it within "
   "the budget (at Brax's, one code of a seed can stay at a fixed point 7 cm off); with the "
   "annealing, 2 of 3 walker seeds meet every target, 1 of 3 at Brax's step",
-  "anneal_learning_rate": "the step falls linearly to 0 over the run (CleanRL's anneal_lr): at a "
-  "constant 1e-3 one walker seed's last update broke its gait",
+  "anneal_learning_rate": "the step falls linearly over the run, to 1/N of it in the last of N "
+  "iterations (CleanRL's anneal_lr): at a constant 1e-3 one walker seed's last update broke its "
+  "gait",
 }
 """Why a recipe changes one of Brax's PPO settings for its robot (`PPO_FIELDS`), per field."""
 
