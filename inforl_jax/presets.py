@@ -233,10 +233,11 @@ def deviations(config: Config) -> dict[str, str]:
   return out
 
 
-def _ppo_cell(value: Any, brax: Any) -> str:
+def _setting(value: Any) -> str:
+  """One setting as a table cell: a switch as yes/no, a number in its shortest form."""
   if isinstance(value, bool):
-    return f"{'yes' if value else 'no'} (Brax {'yes' if brax else 'no'})"
-  return f"{value:g} (Brax {brax:g})"
+    return "yes" if value else "no"
+  return f"{value:g}"
 
 
 def recipe_table() -> str:
@@ -283,9 +284,7 @@ def recipe_table() -> str:
       return f"{value:g}, r_post scored without it" if clean else f"{value:g}"
     if name == "velocity_average_s":
       return f"{value:g} s"
-    if isinstance(value, bool):
-      return "yes" if value else "no"
-    return f"{value:g}"
+    return _setting(value)
 
   head = "| | " + " | ".join(" ".join(f"`{n}`" for n in names) for names, _ in columns)
   lines = [head + " | why |", "| --- |" + " --- |" * len(columns) + " --- |"]
@@ -295,7 +294,9 @@ def recipe_table() -> str:
       lines.append(f"| `{name}` | " + " | ".join(cells) + f" | {why} |")
   for name in PPO_FIELDS:  # PPO's own settings are Brax's for the robot, except where a row says
     cells = [
-      "–" if r[name] == BRAX[names[0]][name] else _ppo_cell(r[name], BRAX[names[0]][name])
+      "–"
+      if r[name] == BRAX[names[0]][name]
+      else f"{_setting(r[name])} (Brax {_setting(BRAX[names[0]][name])})"
       for names, r in columns
     ]
     if any(c != "–" for c in cells):
