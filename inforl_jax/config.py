@@ -74,9 +74,15 @@ class Config:
   """lambda in `r_env + lambda * r_post`; 0 gives plain PPO."""
   posterior_delay_steps: int = 0
   """Env steps at the start of a run with lambda = 0 (learn to move first); Q' trains
-  throughout. 0 = lambda from the first step (the paper's)."""
+  throughout unless `posterior_hold_during_delay`. 0 = lambda from the first step (the
+  paper's)."""
   posterior_ramp_steps: int = 0
   """Env steps over which lambda then rises linearly from 0 to `posterior_weight`."""
+  posterior_hold_during_delay: bool = False
+  """Q' keeps its initial weights during `posterior_delay_steps` and trains from their end:
+  fitted to a policy that ignores its code, Q' predicts the prior mean from every state, and
+  that reward is the same for every behaviour, so the policy never starts to use its code.
+  Not the paper's."""
   posterior_final_share: float = 1.0
   """Lambda's share at the end of its fall: from `posterior_fall_start_steps` lambda falls
   linearly to this share of `posterior_weight` over `posterior_fall_steps` (spread the codes

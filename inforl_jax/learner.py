@@ -313,6 +313,11 @@ class Learner:
       jax.random.split(key_epochs, c.num_updates_per_batch),
     )
     params, opt_state, post_params, post_opt_state, _ = carry
+    if c.posterior_hold_during_delay and c.posterior_schedule[0]:
+      held = ts.iteration < c.posterior_schedule[0]
+      keep = lambda old, new: jax.tree.map(lambda o, n: jnp.where(held, o, n), old, new)  # noqa: E731
+      post_params = keep(ts.posterior_params, post_params)
+      post_opt_state = keep(ts.posterior_opt_state, post_opt_state)
 
     metrics = {
       **jax.tree.map(jnp.mean, sgd_metrics),

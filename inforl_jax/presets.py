@@ -114,7 +114,7 @@ RECIPES: dict[str, dict[str, Any]] = {
                             anneal_learning_rate=True),
   "humanoid_speed": _recipe("humanoid_speed", 24_576_000, 30.0, **_VELOCITY,
                             posterior_obs_indices=(22,), posterior_monotone=True,
-                            posterior_delay_steps=12_288_000, posterior_ramp_steps=2_048_000),
+                            posterior_delay_steps=12_288_000, posterior_hold_during_delay=True),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
   "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD,
                                learning_rate=1e-3),
@@ -136,7 +136,8 @@ PAPER_POSTERIOR: dict[str, Any] = dict(
   center_posterior_reward=False, nonnegative_posterior_reward=False,
   posterior_delay_steps=0, posterior_ramp_steps=0,
   posterior_final_share=1.0, posterior_fall_start_steps=0, posterior_fall_steps=0,
-  forward_ramp=False, velocity_average_s=0.0, posterior_periodic=False)
+  forward_ramp=False, velocity_average_s=0.0, posterior_periodic=False,
+  posterior_hold_during_delay=False)
 # fmt: on
 """The paper's Q'(s, a) on the whole observation and the action, and its reward (the env's
 too), from the first step."""
@@ -156,7 +157,9 @@ DEVIATIONS: dict[str, str] = {
   "half of I(S; C)): a goal no code takes then pays more than one two codes share",
   "posterior_input_noise": "noise on Q''s inputs: only clearly different behaviours earn r_post "
   "(where scored without it, r_post has no noise of its own)",
-  "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up",
+  "posterior_delay_steps": "lambda = 0 at first (learn to walk), then ramped up or whole",
+  "posterior_hold_during_delay": "Q' untrained while lambda = 0: fitted to a policy that ignores "
+  "its code, Q' reads every speed as the prior mean and its reward then pays no speed more",
   "posterior_final_share": "a large lambda at first (spread the codes), then falling (reach)",
   "forward_ramp": "the env's forward reward rises linearly to 1 at the threshold speed (the "
   "paper's: a step), so that PPO is paid for its first slow steps and learns to walk",
@@ -256,7 +259,8 @@ def recipe_table() -> str:
     if name == "posterior_obs_indices":
       return "obs " + " ".join(map(str, value))
     if name == "posterior_delay_steps":
-      return f"λ = 0 for {value / 1e6:g}M, ramp {recipe.get('posterior_ramp_steps', 0) / 1e6:g}M"
+      ramp = recipe.get("posterior_ramp_steps", 0) / 1e6
+      return f"λ = 0 for {value / 1e6:g}M, " + (f"ramp {ramp:g}M" if ramp else "then all of λ")
     if name == "posterior_final_share":
       start = recipe.get("posterior_fall_start_steps", 0) / 1e6
       fall = recipe.get("posterior_fall_steps", 0) / 1e6

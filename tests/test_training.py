@@ -540,6 +540,26 @@ def test_lambda_delayed_past_the_run_trains_the_lambda_zero_policy():
   assert not _leaves_equal(ts0.params, ts5.params)
 
 
+def test_posterior_held_during_the_delay_trains_after_it():
+  """`posterior_hold_during_delay`: Q' and its optimizer keep their initial state while lambda
+  is delayed, and Q' trains from the delay's end; the policy is unchanged by the hold."""
+  key = jax.random.PRNGKey(0)
+  delay = 16 * 2 * 4 * 2  # 2 of the 3 iterations
+  init = inforl_jax.make_train(toy_config()).learner.init(jax.random.split(key)[0])
+  runs = {}
+  for hold, steps in ((True, 10**9), (True, delay), (False, delay)):
+    cfg = toy_config(posterior_weight=0.0, posterior_delay_steps=steps)
+    runs[hold, steps] = jax.jit(
+      inforl_jax.make_train(cfg.replace(posterior_hold_during_delay=hold))
+    )(key)[0]
+  held, after, trained = runs[True, 10**9], runs[True, delay], runs[False, delay]
+  assert _leaves_equal(held.posterior_params, init.posterior_params)
+  assert _leaves_equal(held.posterior_opt_state, init.posterior_opt_state)
+  assert not _leaves_equal(after.posterior_params, init.posterior_params)
+  assert not _leaves_equal(after.posterior_params, trained.posterior_params)
+  assert _leaves_equal(held.params, trained.params) and _leaves_equal(after.params, trained.params)
+
+
 def test_lambda_rises_over_the_ramp_after_the_delay():
   cfg = toy_config(
     posterior_weight=4.0,
