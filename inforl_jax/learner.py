@@ -314,6 +314,7 @@ class Learner:
     )
     params, opt_state, post_params, post_opt_state, _ = carry
     if c.posterior_hold_during_delay and c.posterior_schedule[0]:
+      # Q' stays as initialized, not fitted to a code-blind policy, until lambda pays it
       held = ts.iteration < c.posterior_schedule[0]
       keep = lambda old, new: jax.tree.map(lambda o, n: jnp.where(held, o, n), old, new)  # noqa: E731
       post_params = keep(ts.posterior_params, post_params)
