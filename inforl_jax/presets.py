@@ -110,11 +110,11 @@ RECIPES: dict[str, dict[str, Any]] = {
   "walker2d_speed": _recipe("walker2d_speed", 24_576_000, 60.0, **_VELOCITY,
                             posterior_obs_indices=(8,), posterior_monotone=True,
                             forward_ramp=True, posterior_delay_steps=10_240_000,
-                            posterior_ramp_steps=2_048_000, learning_rate=1e-3,
-                            anneal_learning_rate=True),
+                            posterior_ramp_steps=2_048_000, posterior_hold_during_delay=True,
+                            learning_rate=1e-3, anneal_learning_rate=True),
   "humanoid_speed": _recipe("humanoid_speed", 24_576_000, 30.0, **_VELOCITY,
                             posterior_obs_indices=(22,), posterior_monotone=True,
-                            posterior_delay_steps=12_288_000, posterior_hold_during_delay=True),
+                            posterior_delay_steps=6_144_000, posterior_hold_during_delay=True),
   "fetch_reach_2goal": _recipe("fetch_reach_2goal", 768_000, 10.0, **_NEAREST_GOAL),
   "fetch_reach_3goal": _recipe("fetch_reach_3goal", 1_177_600, 10.0, **_NEAREST_GOAL_SPREAD,
                                learning_rate=1e-3),
@@ -187,7 +187,8 @@ _ROW_OF = {
 PPO_CHANGES: dict[str, str] = {
   "learning_rate": "a larger Adam step moves a code stopped short of its goal on to it within "
   "the budget (at Brax's, one code of a seed can stay at a fixed point 7 cm off); with the "
-  "annealing, 2 of 3 walker seeds meet every target, 1 of 3 at Brax's step",
+  "annealing, 2 of 3 walker seeds meet every target (3 of 3 with Q' held through the delay), "
+  "1 of 3 at Brax's step",
   "anneal_learning_rate": "the step falls linearly over the run, to 1/N of it in the last of N "
   "iterations (CleanRL's anneal_lr): at a constant 1e-3 one walker seed's last update broke its "
   "gait",

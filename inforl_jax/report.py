@@ -236,6 +236,9 @@ def render(results: str) -> str:
     "Targets (on every seed): direction — |Spearman(c, angle)| ≥ 0.95, mean speed ≥ 1 m/s, arc ≥",
     "240° (≥ 270° on the median seed); speed — Spearman(c, speed) ≥ 0.9, max/min mean speed ≥ 2,",
     "mean episode length ≥ 900; goal — diagonal after the best assignment ≥ 0.95, success ≥ 0.95.",
+    "`speed_min` and `speed_max` are the lowest and highest code means over c ∈ [0, 1], forward",
+    "speed in m/s (below 0: the code walks backward); `speed_ratio` is their ratio, ∞ where the",
+    "slowest code's mean is 0 or below (a code that stands still or walks backward).",
     "",
   ]
   reproduced = _reproduced(results)
