@@ -18,7 +18,7 @@ import re
 import sys
 import textwrap
 
-from inforl_jax.report import score, write_pages
+from inforl_jax.report import format_number, score, write_pages
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -471,7 +471,7 @@ def readme_timings(results_dir: str) -> str:
       if os.path.exists(ev_path):
         with open(ev_path, encoding="utf-8") as f:
           sc = score(json.load(f))
-        numbers = ", ".join(f"{n} {_cell(v, '{:.3g}')}" for n, v in sc["numbers"].items())
+        numbers = ", ".join(f"{n} {format_number(v)}" for n, v in sc["numbers"].items())
         missed = [f"{m} by {abs(v):.3g}" for m, v in sc["margins"].items() if v < 0]
         met = "every target met" if not missed else "missed: " + ", ".join(missed)
         text += f" (training and evaluating one seed), which gave {numbers} ({met})"

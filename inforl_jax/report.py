@@ -132,7 +132,8 @@ def _training(path: str) -> dict:
 
 
 # --- rendering -------------------------------------------------------------------------------
-def _fmt(v) -> str:
+def format_number(v) -> str:
+  """A number as the tables print it: 3 significant digits, thousands grouped, ∞, – for none."""
   if v is None:
     return "–"
   if isinstance(v, float):
@@ -147,7 +148,7 @@ def _minutes(s) -> str:
 
 
 def _met(margins: dict) -> str:
-  missed = [f"{k} by {_fmt(abs(m))}" for k, m in margins.items() if m < 0]
+  missed = [f"{k} by {format_number(abs(m))}" for k, m in margins.items() if m < 0]
   return "all" if not missed else "missed: " + ", ".join(missed)
 
 
@@ -173,9 +174,9 @@ def _seed_table(env: str, table: dict) -> list[str]:
   ]
   for r in rows:
     lines.append(
-      f"| {r['seed']} | {r['posterior_weight']:g} | {_fmt(float(r['env_steps']))} | "
+      f"| {r['seed']} | {r['posterior_weight']:g} | {format_number(float(r['env_steps']))} | "
       f"{_minutes(r.get('wall_s'))} | {r['device']} | "
-      + " | ".join(_fmt(r["numbers"][k]) for k in keys)
+      + " | ".join(format_number(r["numbers"][k]) for k in keys)
       + f" | {'λ = 0 twin' if r['posterior_weight'] == 0 else _met(r['margins'])} |"
     )
   med = table.get("median_margins") or {}
@@ -204,12 +205,12 @@ def _run_row(path: str) -> tuple[str, str] | None:
   tr = _training(path)
   if ev["summary"].get("episodes_identical_per_code"):
     tr["made"] += "; every episode of a code the same (a deterministic start)"
-  numbers = ", ".join(f"{k} {_fmt(v)}" for k, v in sc["numbers"].items())
+  numbers = ", ".join(f"{k} {format_number(v)}" for k, v in sc["numbers"].items())
   met = "λ = 0 twin" if tr["posterior_weight"] == 0 else _met(sc["margins"])
   figs = " ".join(f"[{f.split('.')[0]}]({name}/{rundir.EVAL}/{f})" for f in ev["figures"])
   row = (
     f"| [{name}]({name}) | {ev['outcome']['kind']} | {tr['posterior_weight']:g} | "
-    f"{tr['seed']} | {_fmt(float(tr['steps'] or 0))} | {_minutes(tr['wall_s'])} | "
+    f"{tr['seed']} | {format_number(float(tr['steps'] or 0))} | {_minutes(tr['wall_s'])} | "
     f"{', '.join(tr['devices'])} | {tr['made']} | {numbers} | {met} |"
   )
   return row, f"- {name}: {figs}"
