@@ -9,8 +9,9 @@ Each step runs in a clone of this repository's HEAD under a temporary directory 
 working tree is used), and its wall-clock goes into `benchmarks/results/<device>/commands.json`
 (steps measured earlier are kept). `--in-place` runs `train` in this checkout with the Python
 that runs this script (no clone, no install: for a machine that cannot install), and records
-the commit the checkout is, which `--commit` names where it has no git history. `train` also keeps the run's config, run_info and evaluation
-next to it (`default_<env>/`), so that what the default command gave can be cited.
+the commit the checkout is, which `--commit` names where it has no git history. `train` also
+keeps the run's config, run_info and evaluation next to it (`default_<env>/`), so that what the
+default command gave can be cited.
 """
 
 from __future__ import annotations
@@ -74,9 +75,12 @@ def main(argv=None) -> int:
   record = json.load(open(path)) if os.path.exists(path) else {"steps": {}}
   work = tempfile.mkdtemp(prefix="inforl_commands_")
   venv = "python3 -m venv .venv && . .venv/bin/activate"
-  train = f"python train.py --env {args.env} --out {{runs}} --run-name default"
+
+  def train(python: str, runs: str) -> str:
+    return f"{python} train.py --env {args.env} --out {runs} --run-name default"
+
   if args.in_place:
-    clone = ROOT
+    cwd = ROOT
     head = args.commit or _head(ROOT)
     if not head:
       p.error("this checkout has no git history: name its commit with --commit")
@@ -89,24 +93,23 @@ def main(argv=None) -> int:
     if dirty.returncode == 0 and dirty.stdout.strip():
       p.error("this checkout has uncommitted changes: commit them, so the timing names its code")
     # The run goes to a fresh folder outside the checkout, so none of it is overwritten.
-    train = train.replace("python", shlex.quote(sys.executable), 1)
-    steps = {"train": train.format(runs=shlex.quote(os.path.join(work, "runs")))}
+    steps = {"train": train(shlex.quote(sys.executable), shlex.quote(os.path.join(work, "runs")))}
     run_root = work
   else:
-    clone = os.path.join(work, "repo")
-    subprocess.run(["git", "clone", "-q", ROOT, clone], check=True)
-    head = _head(clone)
+    cwd = os.path.join(work, "repo")
+    subprocess.run(["git", "clone", "-q", ROOT, cwd], check=True)
+    head = _head(cwd)
     steps = {
       "install": f'{venv} && pip install -q -e ".[dev]"',
       "test": ". .venv/bin/activate && python -m pytest -q",
-      "train": ". .venv/bin/activate && " + train.format(runs="runs"),
+      "train": ". .venv/bin/activate && " + train("python", "runs"),
     }
-    run_root = clone
+    run_root = cwd
     if "install" not in args.steps:  # the other steps need the environment
-      _run(steps["install"], clone)
+      _run(steps["install"], cwd)
   for step in args.steps:
     print(f"{step} ...", flush=True)
-    wall, rc, tail = _run(steps[step], clone)
+    wall, rc, tail = _run(steps[step], cwd)
     print(f"{step}: {wall:.0f} s, exit {rc}", flush=True)
     entry = {
       "command": steps[step],

@@ -49,12 +49,6 @@ def checkout(tmp_path, monkeypatch):
   return repo, calls
 
 
-def _head(repo):
-  return subprocess.run(
-    ["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True
-  ).stdout.strip()
-
-
 def test_in_place_trains_in_the_checkout_and_records_its_commit(checkout):
   repo, calls = checkout
   assert commands.main(["train", "--in-place", "--env", "walker2d_speed", "--device-dir", "g"]) == 0
@@ -63,7 +57,11 @@ def test_in_place_trains_in_the_checkout_and_records_its_commit(checkout):
   assert not (repo / "runs").exists()  # the run went outside the checkout
   kept = repo / "benchmarks" / "results" / "g"
   entry = json.loads((kept / "commands.json").read_text())["steps"]["train_walker2d_speed"]
-  assert entry["commit"] == _head(repo) and entry["wall_s"] == 12.0 and entry["exit_code"] == 0
+  assert (
+    entry["commit"] == commands._head(str(repo))
+    and entry["wall_s"] == 12.0
+    and entry["exit_code"] == 0
+  )
   assert (kept / "default_walker2d_speed" / "run_info.json").exists()
   assert (kept / "default_walker2d_speed" / "eval" / "evaluation.json").exists()
 
