@@ -18,7 +18,7 @@ import re
 import sys
 import textwrap
 
-from inforl_jax.report import format_number, score, write_pages
+from inforl_jax.report import format_number, missed, score, write_pages
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -472,8 +472,8 @@ def readme_timings(results_dir: str) -> str:
         with open(ev_path, encoding="utf-8") as f:
           sc = score(json.load(f))
         numbers = ", ".join(f"{n} {format_number(v)}" for n, v in sc["numbers"].items())
-        missed = [f"{m} by {abs(v):.3g}" for m, v in sc["margins"].items() if v < 0]
-        met = "every target met" if not missed else "missed: " + ", ".join(missed)
+        under = [f"{m} by {format_number(abs(v))}" for m, v in missed(sc["margins"]).items()]
+        met = "every target met" if not under else "missed: " + ", ".join(under)
         text += f" (training and evaluating one seed), which gave {numbers} ({met})"
       parts.append(text)
     if parts:

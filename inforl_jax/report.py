@@ -45,7 +45,9 @@ def _speed(ev: dict) -> dict:
   s = ev["summary"]
   means = np.asarray(ev["per_code"]["outcome_mean"], float)[np.asarray(ev["in_prior"], bool)]
   lo, hi = float(means.min()), float(means.max())
-  ratio = hi / lo if lo > 0 else float("inf") if hi > 0 else float("nan")
+  # Forward speeds only: ∞ where some code walks forward and another stands or walks backward;
+  # 0 (a miss) where none walks forward, however much the backward speeds differ.
+  ratio = hi / lo if lo > 0 else float("inf") if hi > 0 else 0.0
   return {
     "spearman": s["spearman"],
     "speed_min": lo,
@@ -90,6 +92,11 @@ def score(ev: dict) -> dict:
   numbers = NUMBERS[kind](ev)
   margins = {f"{k}{op}{b:g}": numbers[k] - b for k, op, b in TARGETS[kind]}
   return {"numbers": numbers, "margins": margins}
+
+
+def missed(margins: dict) -> dict:
+  """The margins under their bound (a margin that is not a number counts as missed)."""
+  return {k: m for k, m in margins.items() if not m >= 0}
 
 
 def median_margins(kind: str, scores: list[dict]) -> dict:
@@ -148,8 +155,8 @@ def _minutes(s) -> str:
 
 
 def _met(margins: dict) -> str:
-  missed = [f"{k} by {format_number(abs(m))}" for k, m in margins.items() if m < 0]
-  return "all" if not missed else "missed: " + ", ".join(missed)
+  under = [f"{k} by {format_number(abs(m))}" for k, m in missed(margins).items()]
+  return "all" if not under else "missed: " + ", ".join(under)
 
 
 def write_json(path: str, data: dict) -> None:
@@ -239,7 +246,8 @@ def render(results: str) -> str:
     "mean episode length ≥ 900; goal — diagonal after the best assignment ≥ 0.95, success ≥ 0.95.",
     "`speed_min` and `speed_max` are the lowest and highest code means over c ∈ [0, 1], forward",
     "speed in m/s (below 0: the code walks backward); `speed_ratio` is their ratio, ∞ where the",
-    "slowest code's mean is 0 or below (a code that stands still or walks backward).",
+    "slowest code's mean is 0 or below while the fastest walks forward, and 0 (a miss) where no",
+    "code walks forward.",
     "",
   ]
   reproduced = _reproduced(results)
@@ -334,7 +342,7 @@ def readme_summary(results: str) -> str:
     with open(seeds) as f:
       table = json.load(f)
     rows = [r for r in table["rows"] if r["posterior_weight"] > 0]
-    met = [r["seed"] for r in rows if all(m >= 0 for m in r["margins"].values())]
+    met = [r["seed"] for r in rows if not missed(r["margins"])]
     med = table.get("median_margins") or {}
     name = os.path.basename(path)
     ev = rundir.read_evaluation(path) or {"figures": []}

@@ -137,18 +137,18 @@ def _print_table(table: dict) -> None:
   keys = list(table["rows"][0]["numbers"]) if table["rows"] else []
   print(" ".join(f"{k:>14}" for k in ["seed", "lambda", "steps", *keys]) + "  targets")
   for r in table["rows"]:
-    missed = [k for k, m in r["margins"].items() if m < 0]
+    under = list(report.missed(r["margins"]))
     met = (
       "(lambda = 0 twin)"
       if r["posterior_weight"] == 0
-      else ("all met" if not missed else "missed " + ", ".join(missed))
+      else ("all met" if not under else "missed " + ", ".join(under))
     )
     vals = [r["seed"], r["posterior_weight"], r["env_steps"], *[r["numbers"][k] for k in keys]]
     print(
       " ".join(f"{v:>14.4g}" if isinstance(v, float) else f"{v:>14}" for v in vals) + f"  {met}"
     )
   for k, m in table["median_margins"].items():
-    print(f"{k}: {'met' if m >= 0 else 'missed'} ({m:+.3g})")
+    print(f"{k}: {'missed' if report.missed({k: m}) else 'met'} ({m:+.3g})")
 
 
 def main(argv=None) -> int:

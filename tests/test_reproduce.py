@@ -107,6 +107,31 @@ def test_score_reports_how_far_over_or_under_each_target_a_run_is():
   assert report.median_margins("direction", arcs) == {"median arc_deg>=270": 10.0}
 
 
+def _speeds(means):
+  ev = _evaluation("speed", spearman=0.99)
+  ev["per_code"]["outcome_mean"] = list(means)
+  ev["in_prior"] = [True] * len(means)
+  return report.score(ev)
+
+
+def test_speed_ratio_counts_forward_speeds_only():
+  # One code stands or walks backward, another walks forward: the ratio is unbounded (met).
+  assert _speeds([-0.5, 0.0, 1.5])["numbers"]["speed_ratio"] == float("inf")
+  assert not report.missed(_speeds([-0.5, 0.0, 1.5])["margins"])
+  # Every code walks backward, however well ordered: no forward ratio, so the target is missed.
+  back = _speeds([-1.1, -0.6, -0.05])
+  assert back["numbers"]["speed_ratio"] == 0.0
+  assert list(report.missed(back["margins"])) == ["speed_ratio>=2"]
+  assert report._met(back["margins"]) == "missed: speed_ratio>=2 by 2"
+
+
+def test_a_margin_that_is_not_a_number_counts_as_missed():
+  assert report.missed({"a>=1": float("nan"), "b>=1": 0.0, "c>=1": -0.1}) == {
+    "a>=1": pytest.approx(float("nan"), nan_ok=True),
+    "c>=1": -0.1,
+  }
+
+
 def test_shipped_results_readme_is_written_from_the_files():
   with open(os.path.join(ROOT, "results", "README.md")) as f:
     assert f.read() == report.render(os.path.join(ROOT, "results"))
