@@ -651,9 +651,7 @@ def main(argv=None) -> int:
     return 2
   cols = (
     "seed",
-    "posterior_weight",
-    "learning_rate",
-    "entropy_cost",
+    *SWEPT,
     "episode_return",
     "posterior_accuracy",
     "steps_per_second",

@@ -120,6 +120,15 @@ def test_sweep_command_line(tmp_path, capsys):
   assert "2 points (seed, posterior_weight)" in out and (tmp_path / "cli" / "sweep.csv").exists()
   assert "16 envs, 128 steps, lambda 0, 2, on" in out  # the sweep's lambdas, not the recipe's
   assert any(ln.startswith("group 1/1 | it") and "| ETA " in ln for ln in out.splitlines())
+  # the closing table names every swept field, so that each row says which point it is
+  (header,) = [ln.split() for ln in out.splitlines() if ln.split()[:1] == ["seed"]]
+  assert header[:5] == [
+    "seed",
+    "posterior_weight",
+    "learning_rate",
+    "posterior_learning_rate",
+    "entropy_cost",
+  ]
   assert main(args + ["--seeds", "0", "0", "--name", "dup"]) == 2
   assert "repeated points" in capsys.readouterr().err
   assert main(["--env", "bogus", "--out", str(tmp_path)]) == 2
