@@ -18,7 +18,7 @@ import re
 import sys
 import textwrap
 
-from inforl_jax.report import format_number, missed, score, write_pages
+from inforl_jax.report import format_number, missed_by, score, write_pages
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -472,7 +472,7 @@ def readme_timings(results_dir: str) -> str:
         with open(ev_path, encoding="utf-8") as f:
           sc = score(json.load(f))
         numbers = ", ".join(f"{n} {format_number(v)}" for n, v in sc["numbers"].items())
-        under = [f"{m} by {format_number(abs(v))}" for m, v in missed(sc["margins"]).items()]
+        under = missed_by(sc["margins"])
         met = "every target met" if not under else "missed: " + ", ".join(under)
         text += f" (training and evaluating one seed), which gave {numbers} ({met})"
       parts.append(text)

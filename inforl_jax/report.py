@@ -154,8 +154,13 @@ def _minutes(s) -> str:
   return "–" if not s else f"{s / 60:.0f} min"
 
 
+def missed_by(margins: dict) -> list[str]:
+  """Each missed target and how far short of it, as the tables print it ("arc_deg>=240 by 12")."""
+  return [f"{k} by {format_number(abs(m))}" for k, m in missed(margins).items()]
+
+
 def _met(margins: dict) -> str:
-  under = [f"{k} by {format_number(abs(m))}" for k, m in missed(margins).items()]
+  under = missed_by(margins)
   return "all" if not under else "missed: " + ", ".join(under)
 
 
